@@ -100,5 +100,6 @@ def test_no_command_prints_help(capsys: pytest.CaptureFixture[str]) -> None:
 def test_si_unit_labels() -> None:
     assert si_unit_label({"force": 1, "length": -1}) == "N/m"
     assert si_unit_label({"mass": 1, "length": 2}) == "kg m^2"
-    assert si_unit_label({"time": -1}) == "1/s"
+    assert si_unit_label({"time": -1}) == "Hz"
+    assert si_unit_label({"length": 1, "time": -2}) == "m/s^2"
     assert si_unit_label({}) == ""

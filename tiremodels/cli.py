@@ -30,7 +30,12 @@ _SI_SYMBOLS = {"length": "m", "force": "N", "angle": "rad", "mass": "kg", "time"
 
 
 def si_unit_label(exponents: Mapping[str, int]) -> str:
-    """Format dimension exponents as an SI unit label, e.g. {force: 1, length: -1} -> "N/m"."""
+    """Format dimension exponents as an SI unit label, e.g. {force: 1, length: -1} -> "N/m".
+
+    A pure inverse time is shown as "Hz" (the .tir frequencies FREQ_* are in Hz).
+    """
+    if dict(exponents) == {"time": -1}:
+        return "Hz"
     numerator = [
         _SI_SYMBOLS[q] + (f"^{e}" if e != 1 else "") for q, e in exponents.items() if e > 0
     ]
@@ -154,6 +159,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         return handler(args)
+    except BrokenPipeError:  # output piped into `head` and closed early: not an error
+        sys.stderr.close()
+        return 0
     except Exception as error:  # one line for people, the traceback with --debug
         if args.debug:
             raise

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any, Protocol, cast, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tiremodels._validation import require_finite, require_non_negative, require_positive
 from tiremodels.io.crg import CRGData, read_crg
 
 if TYPE_CHECKING:
@@ -98,23 +99,6 @@ def _require(condition: bool, message: str) -> None:
         raise ValueError(message)
 
 
-def _require_finite(name: str, value: float, unit: str = "m") -> None:
-    _require(
-        isinstance(value, int | float) and math.isfinite(value),
-        f"{name} = {value} {unit} must be a finite number",
-    )
-
-
-def _require_positive(name: str, value: float, unit: str = "m") -> None:
-    _require_finite(name, value, unit)
-    _require(value > 0, f"{name} = {value} {unit} must be > 0")
-
-
-def _require_non_negative(name: str, value: float, unit: str = "m") -> None:
-    _require_finite(name, value, unit)
-    _require(value >= 0, f"{name} = {value} {unit} must be >= 0")
-
-
 def _mm(value: float) -> str:
     return f"{value * 1e3:g} mm"
 
@@ -149,7 +133,7 @@ class FlatRoad(_Plottable):
     level: float = 0.0
 
     def __post_init__(self) -> None:
-        _require_finite("level", self.level)
+        require_finite("level", self.level, "m")
 
     def height(self, x: ArrayLike) -> NDArray[np.float64]:
         """Height [m] at ``x`` [m]: ``level`` everywhere."""
@@ -203,10 +187,10 @@ class TrapezoidCleat(_Plottable):
     def __init__(
         self, height: float, top_length: float, ramp_length: float, start: float = 0.0
     ) -> None:
-        _require_positive("height", height)
-        _require_non_negative("top_length", top_length)
-        _require_positive("ramp_length", ramp_length)
-        _require_finite("start", start)
+        require_positive("height", height, "m")
+        require_non_negative("top_length", top_length, "m")
+        require_positive("ramp_length", ramp_length, "m")
+        require_finite("start", start, "m")
         _set_fields(
             self, cleat_height=height, top_length=top_length, ramp_length=ramp_length, start=start
         )
@@ -264,9 +248,9 @@ class TriangleCleat(_Plottable):
     start: float = 0.0
 
     def __init__(self, height: float, base_length: float, start: float = 0.0) -> None:
-        _require_positive("height", height)
-        _require_positive("base_length", base_length)
-        _require_finite("start", start)
+        require_positive("height", height, "m")
+        require_positive("base_length", base_length, "m")
+        require_finite("start", start, "m")
         _set_fields(self, cleat_height=height, base_length=base_length, start=start)
 
     def height(self, x: ArrayLike) -> NDArray[np.float64]:
@@ -320,9 +304,9 @@ class RectangularCleat(_Plottable):
     start: float = 0.0
 
     def __init__(self, height: float, length: float, start: float = 0.0) -> None:
-        _require_positive("height", height)
-        _require_positive("length", length)
-        _require_finite("start", start)
+        require_positive("height", height, "m")
+        require_positive("length", length, "m")
+        require_finite("start", start, "m")
         _set_fields(self, cleat_height=height, length=length, start=start)
 
     def height(self, x: ArrayLike) -> NDArray[np.float64]:
@@ -368,8 +352,8 @@ class StepRoad(_Plottable):
     position: float = 0.0
 
     def __init__(self, height: float, position: float = 0.0) -> None:
-        _require_finite("height", height)
-        _require_finite("position", position)
+        require_finite("height", height, "m")
+        require_finite("position", position, "m")
         _set_fields(self, step_height=height, position=position)
 
     def height(self, x: ArrayLike) -> NDArray[np.float64]:
@@ -721,14 +705,14 @@ class ISO8608Road(_Plottable):
             )
         else:
             assert self.gd_n0 is not None
-            _require_positive("gd_n0", self.gd_n0, "m^3")
-        _require_positive("length", self.length)
-        _require_positive("dx", self.dx)
+            require_positive("gd_n0", self.gd_n0, "m^3")
+        require_positive("length", self.length, "m")
+        require_positive("dx", self.dx, "m")
         _require(isinstance(self.seed, int | np.integer), f"seed = {self.seed!r} must be an int")
-        _require_positive("n_min", self.n_min, "cycles/m")
+        require_positive("n_min", self.n_min, "cycles/m")
         nyquist = 0.5 / self.dx
         if self.n_max is not None:
-            _require_positive("n_max", self.n_max, "cycles/m")
+            require_positive("n_max", self.n_max, "cycles/m")
             _require(
                 self.n_max <= nyquist * (1 + 1e-12),
                 f"n_max = {self.n_max} cycles/m must be <= 1/(2 dx) = {nyquist:g} cycles/m",
@@ -737,7 +721,7 @@ class ISO8608Road(_Plottable):
             self.n_min < self.upper_frequency,
             f"n_min = {self.n_min} cycles/m must be < n_max = {self.upper_frequency:g} cycles/m",
         )
-        _require_finite("waviness", self.waviness, "")
+        require_finite("waviness", self.waviness, "")
         sample_count = _sample_count(self.length, self.dx)
         heights = _synthesise_periodic_profile(self.psd, self.length, sample_count, int(self.seed))
         object.__setattr__(self, "_heights", _read_only(heights))
@@ -841,15 +825,15 @@ class TextureRoad(_Plottable):
         if self.band_levels is not None:
             _require(len(self.band_levels) >= 1, "band_levels must hold at least one band")
             for centre, level in self.band_levels.items():
-                _require_positive("band_levels centre", centre, "cycles/m")
-                _require_finite(f"band_levels[{centre}]", level, "dB")
+                require_positive("band_levels centre", centre, "cycles/m")
+                require_finite(f"band_levels[{centre}]", level, "dB")
             object.__setattr__(
                 self,
                 "band_levels",
                 dict(sorted((float(c), float(v)) for c, v in self.band_levels.items())),
             )
-        _require_positive("length", self.length)
-        _require_positive("dx", self.dx)
+        require_positive("length", self.length, "m")
+        require_positive("dx", self.dx, "m")
         _require(isinstance(self.seed, int | np.integer), f"seed = {self.seed!r} must be an int")
         if self.band_levels is not None:
             top_edge = max(self.band_levels) * 2.0 ** (1.0 / 6.0)
@@ -969,7 +953,7 @@ class CRGRoad(_Plottable):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "path", Path(self.path))
-        _require_finite("lateral_offset", self.lateral_offset)
+        require_finite("lateral_offset", self.lateral_offset, "m")
         if self.band is not None:
             _require(
                 len(self.band) == 2 and self.band[0] <= self.band[1],
