@@ -120,8 +120,15 @@ def test_free_decay_reproduces_damp_long(tire: RigidRingTire) -> None:
 @pytest.mark.parametrize(
     ("kappa", "expected"),
     # Fx at 4000 N from the MF 6.2 chain evaluated by hand (tests/rigidring/test_magic_formula.py)
-    [(-0.2, -3979.009), (-0.05, -3284.965), (-0.01, -837.888), (0.0, 18.791),
-     (0.01, 873.980), (0.05, 3300.764), (0.2, 3977.580)],  # fmt: skip
+    [
+        (-0.2, -3979.009),
+        (-0.05, -3284.965),
+        (-0.01, -837.888),
+        (0.0, 18.791),
+        (0.01, 873.980),
+        (0.05, 3300.764),
+        (0.2, 3977.580),
+    ],
 )
 def test_slip_sweep_gives_the_mf_longitudinal_force(
     tire: RigidRingTire, kappa: float, expected: float

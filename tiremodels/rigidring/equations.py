@@ -1,4 +1,6 @@
-"""The rigid ring's equations of motion, written once for NumPy and CasADi (``docs/theory/rigid_ring.md``).
+"""The rigid ring's equations of motion, written once for NumPy and CasADi.
+
+The equations as implemented, and every interpretation, are in ``docs/theory/rigid_ring.md``.
 
 State (ISO-W: x forward, z up; spins > 0 rolling forward)::
 
@@ -64,7 +66,8 @@ class RingInputs:
     :class:`~tiremodels.rigidring.parameters.RingConstants` plus ``unloaded_radius`` [m],
     ``speed`` V [m/s], ``load`` [N] (pulls the free axle down), ``axle_free`` (1 or 0),
     ``relaxation_length`` sigma [m], ``drive_torque`` on the rim [N m], ``inflation_pressure``
-    [Pa], ``low_speed_damping`` (DAMP_VLOW) [s] and ``low_speed_limit`` (VXLOW) [m/s]. The three coefficient sets feed the Magic Formula pieces.
+    [Pa], ``low_speed_damping`` (DAMP_VLOW) [s] and ``low_speed_limit`` (VXLOW) [m/s]. The
+    three coefficient sets feed the Magic Formula pieces.
     """
 
     def __init__(

@@ -1,4 +1,4 @@
-"""``RigidRingTire``: the 2-D, 5-DOF SWIFT-type rigid ring as a :class:`~tiremodels.model.TireModel`.
+"""``RigidRingTire``: the 2-D, 5-DOF SWIFT-type rigid ring as a ``TireModel``.
 
 Degrees of freedom: belt fore-aft and vertical position and rotation, rim rotation, axle height
 (locked for a fixed axle), plus the relaxed contact slip. Equations: :mod:`.equations`; parameters
@@ -20,7 +20,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import ClassVar, Literal, Self
+from typing import ClassVar, Literal, Self, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -30,7 +30,6 @@ from scipy.optimize import brentq
 from tiremodels.data import tire_file
 from tiremodels.model import TireModel, check_parameter_values, register_model
 from tiremodels.properties import TireProperties
-from tiremodels.rigidring.backend import NUMPY
 from tiremodels.rigidring.contact_patch import contact_half_length, contact_half_width
 from tiremodels.rigidring.envelope import CamShape, EffectiveRoad, TandemCams
 from tiremodels.rigidring.equations import OUTPUT_NAMES, STATE_NAMES
@@ -43,9 +42,7 @@ from tiremodels.rigidring.magic_formula import (
     rolling_resistance_moment,
 )
 from tiremodels.rigidring.parameters import (
-    MF_LONGITUDINAL_KEYS,
     PLAIN_PARAMETER_DEFAULTS,
-    RING_KEYS,
     RingConstants,
     ring_constants,
     ring_parameters_from_properties,
@@ -189,11 +186,9 @@ class RigidRingTire(TireModel):
         self._values = MappingProxyType(merged)
         self.solver = solver if solver is not None else SolverOptions()
         ring_constants(merged)  # checks the stiffness mapping now rather than at the first run
-        self._coefficients = (
-            _coefficients(LongitudinalCoefficients, merged),
-            _coefficients(RollingCoefficients, merged),
-            _coefficients(RollingRadiusCoefficients, merged),
-        )
+        self._longitudinal = _coefficients(LongitudinalCoefficients, merged)
+        self._rolling = _coefficients(RollingCoefficients, merged)
+        self._rolling_radius = _coefficients(RollingRadiusCoefficients, merged)
 
     # ------------------------------------------------------------------ contract
 
@@ -203,9 +198,7 @@ class RigidRingTire(TireModel):
         return cls.from_tir(tire_file("205/60R15"))
 
     @classmethod
-    def from_tir(
-        cls, path: str | os.PathLike[str], solver: SolverOptions | None = None
-    ) -> Self:
+    def from_tir(cls, path: str | os.PathLike[str], solver: SolverOptions | None = None) -> Self:
         """Build from a ``.tir`` file."""
         return cls(TireProperties.from_tir(path), solver=solver)
 
@@ -276,19 +269,21 @@ class RigidRingTire(TireModel):
         """MF effective rolling radius Re [m] at a deflection [m] and spin [rad/s]."""
         return float(
             effective_rolling_radius(
-                deflection, spin, self._values["UNLOADED_RADIUS"], self._coefficients[2],
+                deflection, spin, self._values["UNLOADED_RADIUS"], self._rolling_radius,
                 inflation_pressure=self._values["INFLPRES"],
             )
         )  # fmt: skip
 
-    def longitudinal_force(self, slip_ratio: float | NDArray[np.float64], load: float) -> NDArray[np.float64]:
+    def longitudinal_force(
+        self, slip_ratio: float | NDArray[np.float64], load: float
+    ) -> NDArray[np.float64]:
         """Steady-state Fx [N] of the MF pure-slip formula (ISO-W, kappa > 0 driving)."""
         return np.asarray(
             longitudinal_force(
-                np.asarray(slip_ratio, dtype=float), load, self._coefficients[0],
+                np.asarray(slip_ratio, dtype=np.float64), load, self._longitudinal,
                 self._values["INFLPRES"],
             ),
-            dtype=float,
+            dtype=np.float64,
         )  # fmt: skip
 
     # ------------------------------------------------------------------ equilibrium
@@ -319,7 +314,9 @@ class RigidRingTire(TireModel):
         relaxation = max(self.contact_half_length(deflection), MIN_RELAXATION_LENGTH)
         packed = pack_parameters(
             self._constants_dict(constants, speed, load, axle_free, relaxation),
-            *self._coefficients,
+            self._longitudinal,
+            self._rolling,
+            self._rolling_radius,
         )
         return packed, constants
 
@@ -460,7 +457,9 @@ class RigidRingTire(TireModel):
             },
         )
 
-    def _static_deflection(self, load: float | None, deflection: float | None) -> tuple[float, float]:
+    def _static_deflection(
+        self, load: float | None, deflection: float | None
+    ) -> tuple[float, float]:
         stiffness = self.vertical_stiffness
         if load is not None:
             return load, load / stiffness
@@ -505,10 +504,12 @@ class RigidRingTire(TireModel):
         load, deflection = self._static_deflection(rig.load, rig.deflection)
         kappa = np.asarray(rig.slip_ratios, dtype=float)
         fx = self.longitudinal_force(kappa, load)
-        radius = self.effective_rolling_radius(deflection, rig.speed / self._values["UNLOADED_RADIUS"])
+        radius = self.effective_rolling_radius(
+            deflection, rig.speed / self._values["UNLOADED_RADIUS"]
+        )
         my = np.asarray(
             rolling_resistance_moment(
-                load, rig.speed, fx, self._values["UNLOADED_RADIUS"], self._coefficients[1],
+                load, rig.speed, fx, self._values["UNLOADED_RADIUS"], self._rolling,
                 self._values["INFLPRES"],
             ),
             dtype=float,
@@ -525,11 +526,15 @@ class RigidRingTire(TireModel):
         )
         return SlipSweepResult(
             rig=rig, model=self.describe(), table=table,
-            info={"steady_state": "algebraic: the ring at rest relative to the rim, Fx = MF(kappa)"},
+            info={"steady_state": "algebraic: ring at rest relative to the rim, Fx = MF(kappa)"},
         )  # fmt: skip
 
     def _modal(self, rig: Modal) -> ModalResult:
-        equilibrium = self._equilibrium(rig.speed, load=rig.load) if rig.load else self._equilibrium(rig.speed)
+        equilibrium = (
+            self._equilibrium(rig.speed, load=rig.load)
+            if rig.load
+            else self._equilibrium(rig.speed)
+        )
         jac = np.asarray(
             ring_functions().jacobian(equilibrium.state, equilibrium.parameters, [0.0, 0.0, 0.0])
         )
@@ -781,10 +786,13 @@ def _check_plain_parameters(values: Mapping[str, float]) -> None:
             raise ValueError(f"{key} = {values[key]:g} must be >= 0")
 
 
-def _coefficients(cls: type, values: Mapping[str, float]) -> object:
-    import dataclasses
+CoefficientT = TypeVar("CoefficientT")
 
-    return cls(**{spec.name: values[spec.name.upper()] for spec in dataclasses.fields(cls)})
+
+def _coefficients(cls: type[CoefficientT], values: Mapping[str, float]) -> CoefficientT:
+    """A coefficient set from the model's parameters (field names are lower-case .tir keys)."""
+    fields = dataclasses.fields(cls)  # type: ignore[arg-type]
+    return cls(**{spec.name: values[spec.name.upper()] for spec in fields})
 
 
 def _sample(
@@ -827,9 +835,7 @@ def _newton(
     )
 
 
-def _mode_label(
-    vector: NDArray[np.complex128], keep: list[int], constants: RingConstants
-) -> str:
+def _mode_label(vector: NDArray[np.complex128], keep: list[int], constants: RingConstants) -> str:
     """Name a mode by where its kinetic energy sits (velocity components of the eigenvector)."""
     component = dict(zip(keep, vector, strict=True))
     energies = {

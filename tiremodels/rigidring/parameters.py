@@ -1,17 +1,21 @@
-"""From ``.tir`` keys to the rigid ring's springs, dampers and masses (``docs/theory/rigid_ring.md``).
+"""From ``.tir`` keys to the rigid ring's springs, dampers and masses.
+
+See ``docs/theory/rigid_ring.md`` for the derivation.
 
 The mapping (REFERENCE section 2.3; every interpretation is listed in the theory page):
 
-    c_bx = c_bz = BELT_MASS (2 pi FREQ_LONG)^2        k_bx = k_bz = 2 DAMP_LONG BELT_MASS (2 pi FREQ_LONG)
-    c_bt = BELT_IYY (2 pi FREQ_WINDUP)^2              k_bt = 2 DAMP_WINDUP BELT_IYY (2 pi FREQ_WINDUP)
+    c_bx = c_bz = BELT_MASS (2 pi FREQ_LONG)^2
+    k_bx = k_bz = 2 DAMP_LONG BELT_MASS (2 pi FREQ_LONG)
+    c_bt = BELT_IYY (2 pi FREQ_WINDUP)^2
+    k_bt = 2 DAMP_WINDUP BELT_IYY (2 pi FREQ_WINDUP)
     1 / C_z = 1 / c_bz + 1 / c_rz                     C_z = VERTICAL_STIFFNESS (1 + PFZ1 dpi)
     k_rz = DAMP_RESIDUAL c_rz + 2 residual_damping_ratio sqrt(c_rz BELT_MASS)
 
 plus two bounded laws of this project's choosing (the MF-Swift laws are not public):
 
-    stiffening by load and speed:   c -> c (1 + tanh(Q_BV * (Fz / FNOMIN) * (|V| / LONGVL)))
-    low-speed contact damping:      F_t -> F_t + DAMP_VLOW (K_x / sigma) exp(-(V / VXLOW)^2) (-V_sx)
-                                    (in the equations of motion, :mod:`.equations`)
+    stiffening by load and speed:  c -> c (1 + tanh(Q_BV (Fz / FNOMIN) (|V| / LONGVL)))
+    low-speed contact damping:     F_t -> F_t + DAMP_VLOW (K_x / sigma) exp(-(V/VXLOW)^2) (-V_sx)
+                                   (in the equations of motion, :mod:`.equations`)
 """
 
 from __future__ import annotations
@@ -155,7 +159,9 @@ def ring_constants(
     c_bt = belt_inertia * omega_windup**2
     k_bt = 2.0 * values["DAMP_WINDUP"] * belt_inertia * omega_windup
 
-    vertical_stiffness = values["VERTICAL_STIFFNESS"] * (1.0 + values["PFZ1"] * _pressure_ratio(values))
+    vertical_stiffness = values["VERTICAL_STIFFNESS"] * (
+        1.0 + values["PFZ1"] * _pressure_ratio(values)
+    )
     if vertical_stiffness >= c_b:
         raise ValueError(
             f"VERTICAL_STIFFNESS = {vertical_stiffness:.6g} N/m (at INFLPRES) must be below the "
