@@ -262,3 +262,29 @@ def test_stiffening_law_is_bounded(tire: RigidRingTire) -> None:
     assert base < stiff <= 2.0 * base
     standing = tire.with_parameters(Q_BVX=10.0).constants(load=4000.0, speed=0.0).c_bx
     assert standing == pytest.approx(base)
+
+
+def test_numpy_equations_under_scipy_agree_with_casadi_cvodes(tire: RigidRingTire) -> None:
+    # The equations are written once for both backends; the benchmark's baseline integrates the
+    # NumPy form with solve_ivp. Both must give the same run.
+    from scipy.integrate import solve_ivp
+
+    from tiremodels.rigidring.backend import NUMPY
+    from tiremodels.rigidring.equations import ring_derivatives
+
+    rig = RoadRun(road=CLEAT, speed=60 / 3.6, load=4000.0, start=0.8, duration=0.08,
+                  sample_rate=1000.0)  # fmt: skip
+    prepared = tire.prepare_road_run(rig)
+    grid, channels = prepared.road_grid, prepared.road_channels
+
+    def road(x: float) -> tuple[float, float, float]:
+        return tuple(float(np.interp(x, grid, channel)) for channel in channels)  # type: ignore[return-value]
+
+    def rhs(_: float, state: np.ndarray) -> list[float]:
+        return [float(v) for v in ring_derivatives(state, prepared.inputs, road, NUMPY)[0]]
+
+    solution = solve_ivp(rhs, (0.0, rig.run_duration), prepared.initial_state,
+                         t_eval=prepared.times, rtol=1e-8, atol=1e-10, max_step=1e-3)  # fmt: skip
+    fz = [float(ring_derivatives(x, prepared.inputs, road, NUMPY)[1]["Fz"]) for x in solution.y.T]
+    reference = tire.run(rig).timeseries["Fz"].to_numpy()  # type: ignore[attr-defined]
+    np.testing.assert_allclose(fz, reference, atol=0.5)  # N, on a 4000-6300 N signal

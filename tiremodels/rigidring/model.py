@@ -14,6 +14,7 @@ built once per process and shared by every parameter set.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import logging
 import math
 import os
@@ -30,9 +31,15 @@ from scipy.optimize import brentq
 from tiremodels.data import tire_file
 from tiremodels.model import TireModel, check_parameter_values, register_model
 from tiremodels.properties import TireProperties
+from tiremodels.rigidring.backend import NUMPY
 from tiremodels.rigidring.contact_patch import contact_half_length, contact_half_width
 from tiremodels.rigidring.envelope import CamShape, EffectiveRoad, TandemCams
-from tiremodels.rigidring.equations import OUTPUT_NAMES, STATE_NAMES
+from tiremodels.rigidring.equations import (
+    OUTPUT_NAMES,
+    STATE_NAMES,
+    RingInputs,
+    ring_derivatives,
+)
 from tiremodels.rigidring.magic_formula import (
     LongitudinalCoefficients,
     RollingCoefficients,
@@ -52,7 +59,7 @@ from tiremodels.rigidring.symbolic import (
     cvodes_integrator,
     pack_parameters,
     ring_functions,
-    rk4_trajectory,
+    rk4_integrate,
     stage_offsets,
 )
 from tiremodels.rigs import (
@@ -73,7 +80,7 @@ from tiremodels.road import FlatRoad, Road
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["RigidRingTire", "Simulation", "SolverOptions"]
+__all__ = ["PreparedRun", "RigidRingTire", "Simulation", "SolverOptions"]
 
 S, DX, VDX, ZA, VZA, ZB, VZB, PHI, WB, WA, KAPPA = range(len(STATE_NAMES))
 
@@ -81,8 +88,8 @@ S, DX, VDX, ZA, VZA, ZB, VZB, PHI, WB, WA, KAPPA = range(len(STATE_NAMES))
 MIN_RELAXATION_LENGTH = 0.01
 #: Height above the road of the axle of an unloaded tire [m] (no contact).
 UNLOADED_CLEARANCE = 0.05
-#: Largest road distance between RK4 stage samples, in units of ``road_resolution`` [-].
-RK4_ROAD_SAMPLES_PER_STAGE = 4
+#: Largest road distance between RK4 stage samples, in effective-road table spacings [-].
+RK4_ROAD_SAMPLES_PER_STAGE = 2
 
 Integrator = Literal["cvodes", "rk4"]
 
@@ -98,17 +105,17 @@ class SolverOptions:
         ``"rk4"``: fixed-step RK4 accumulated with ``mapaccum``; fast, substeps set for stability
         and road sampling.
     road_resolution : float
-        Spacing of the effective-road table and of the cam search window [m], > 0.
-    compiled : bool
-        Compile the RK4 step to C with CasADi's JIT (needs a C compiler; about 1 s once per
-        process).
+        Spacing of the road samples in each cam's search window [m], > 0.
+    table_spacing : float
+        Spacing of the effective-road table the integrators read [m], > 0 (the effective road
+        is smooth on this scale: the cams filter the road over their contour).
     tolerance : float
         Relative tolerance of CVODES [-] (absolute: 1 % of it).
     """
 
     integrator: Integrator = "cvodes"
     road_resolution: float = 1e-3
-    compiled: bool = False
+    table_spacing: float = 2e-3
     tolerance: float = 1e-7
 
     def __post_init__(self) -> None:
@@ -116,6 +123,8 @@ class SolverOptions:
             raise ValueError(f"integrator = {self.integrator!r} must be 'cvodes' or 'rk4'")
         if not (self.road_resolution > 0 and math.isfinite(self.road_resolution)):
             raise ValueError(f"road_resolution = {self.road_resolution!r} m must be > 0")
+        if not (self.table_spacing > 0 and math.isfinite(self.table_spacing)):
+            raise ValueError(f"table_spacing = {self.table_spacing!r} m must be > 0")
         if not (0 < self.tolerance < 1):
             raise ValueError(f"tolerance = {self.tolerance!r} must lie in (0, 1)")
 
@@ -127,6 +136,35 @@ class _Equilibrium:
     constants: RingConstants
     deflection: float
     load: float
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedRun:
+    """The inputs of one road-run integration (see :meth:`RigidRingTire.prepare_road_run`).
+
+    Attributes
+    ----------
+    initial_state : ndarray
+        The 11 states at t = 0 (steady rolling on the road before the feature).
+    inputs : RingInputs
+        The named numbers and coefficient sets of the equations.
+    parameters : ndarray
+        The same numbers packed for the CasADi functions.
+    road_grid, road_channels : ndarray
+        The effective-road table: positions [m] and (w [m], dw/dx [-], beta_y [rad]).
+    times : ndarray
+        Output times [s].
+    effective_road : EffectiveRoad
+        The enveloping result the table was made from.
+    """
+
+    initial_state: NDArray[np.float64]
+    inputs: RingInputs
+    parameters: NDArray[np.float64]
+    road_grid: NDArray[np.float64]
+    road_channels: NDArray[np.float64]
+    times: NDArray[np.float64]
+    effective_road: EffectiveRoad
 
 
 @dataclass(frozen=True, eq=False)
@@ -307,18 +345,22 @@ class RigidRingTire(TireModel):
         )
         return values
 
+    def _operating_constants(
+        self, speed: float, load: float, axle_free: bool, deflection: float
+    ) -> dict[str, float]:
+        """The named numbers of the equations at an operating point."""
+        relaxation = max(self.contact_half_length(deflection), MIN_RELAXATION_LENGTH)
+        constants = self.constants(load=load, speed=speed)
+        return self._constants_dict(constants, speed, load, axle_free, relaxation)
+
+    def _pack(self, constants: Mapping[str, float]) -> NDArray[np.float64]:
+        return pack_parameters(constants, self._longitudinal, self._rolling, self._rolling_radius)
+
     def _parameter_vector(
         self, speed: float, load: float, axle_free: bool, deflection: float
     ) -> tuple[NDArray[np.float64], RingConstants]:
-        constants = self.constants(load=load, speed=speed)
-        relaxation = max(self.contact_half_length(deflection), MIN_RELAXATION_LENGTH)
-        packed = pack_parameters(
-            self._constants_dict(constants, speed, load, axle_free, relaxation),
-            self._longitudinal,
-            self._rolling,
-            self._rolling_radius,
-        )
-        return packed, constants
+        constants = self._operating_constants(speed, load, axle_free, deflection)
+        return self._pack(constants), self.constants(load=load, speed=speed)
 
     def _equilibrium(
         self,
@@ -636,15 +678,18 @@ class RigidRingTire(TireModel):
         grid = np.array([-10.0, 10.0])
         channels = np.zeros((3, 2))
         states = self._integrate(initial, parameters, grid, channels, times)
-        outputs = np.asarray(
-            ring_functions().outputs.map(count)(states, parameters, np.zeros((3, 1)))
-        )
-        data = {"t": times}
-        data.update({name: states[i] for i, name in enumerate(STATE_NAMES)})
-        data.update({name: outputs[i] for i, name in enumerate(OUTPUT_NAMES)})
-        return pd.DataFrame(data)
+        inputs = RingInputs(
+            self._operating_constants(0.0, equilibrium.load, False, equilibrium.deflection),
+            self._longitudinal, self._rolling, self._rolling_radius,
+        )  # fmt: skip
+        return pd.DataFrame(_state_table(times, states, inputs, grid, channels))
 
-    def _simulate(self, rig: RoadRun) -> tuple[dict[str, NDArray[np.float64]], EffectiveRoad]:
+    def prepare_road_run(self, rig: RoadRun) -> PreparedRun:
+        """Everything a road run integrates: initial state, numbers, effective road, times.
+
+        Used by :meth:`run` and by ``benchmarks/rigid_ring.py``, which integrates the same
+        equations with NumPy and SciPy from exactly these inputs.
+        """
         if isinstance(rig.road, FlatRoad):
             level = rig.road.level
         else:
@@ -659,25 +704,31 @@ class RigidRingTire(TireModel):
         half_length = self.contact_half_length(equilibrium.deflection)
         travel = rig.speed * rig.run_duration
         cams = self.cams()
-        reach = cams.search_window + cams.tandem_base(half_length).item() / 2.0 + 0.05
+        reach = cams.search_window + cams.tandem_base(half_length).item() / 2.0 + 0.01
         effective, grid, channels = self._effective_road(
             rig.road, rig.start - reach, rig.start + travel + reach, half_length, reach
         )
-        parameters, _ = self._parameter_vector(
+        constants = self._operating_constants(
             rig.speed, equilibrium.load, rig.axle == "free", equilibrium.deflection
         )
         initial = equilibrium.state.copy()
         initial[S] = rig.start
-        times = rig.times
-        states = self._integrate(initial, parameters, grid, channels, times)
-        belt_road = _sample(grid, channels, states[S] + states[DX])
-        outputs = np.asarray(
-            ring_functions().outputs.map(states.shape[1])(states, parameters, belt_road)
+        return PreparedRun(
+            initial_state=initial,
+            inputs=RingInputs(constants, self._longitudinal, self._rolling, self._rolling_radius),
+            parameters=self._pack(constants),
+            road_grid=grid,
+            road_channels=channels,
+            times=rig.times,
+            effective_road=effective,
         )
-        data = {"t": times}
-        data.update({name: states[i] for i, name in enumerate(STATE_NAMES)})
-        data.update({name: outputs[i] for i, name in enumerate(OUTPUT_NAMES)})
-        return data, effective
+
+    def _simulate(self, rig: RoadRun) -> tuple[dict[str, NDArray[np.float64]], EffectiveRoad]:
+        run = self.prepare_road_run(rig)
+        parameters, grid, channels = run.parameters, run.road_grid, run.road_channels
+        states = self._integrate(run.initial_state, parameters, grid, channels, run.times)
+        data = _state_table(run.times, states, run.inputs, grid, channels)
+        return data, run.effective_road
 
     def _effective_road(
         self, road: Road, begin: float, end: float, half_length: float, reach: float
@@ -692,9 +743,10 @@ class RigidRingTire(TireModel):
         if extent is not None:
             low = max(begin, min(extent[0] - reach, end))
             high = min(end, max(extent[1] + reach, begin))
-        grid = np.arange(low, high + 0.5 * self.solver.road_resolution, self.solver.road_resolution)
+        spacing = self.solver.table_spacing
+        grid = np.arange(low, high + 0.5 * spacing, spacing)
         if len(grid) < 2:
-            grid = np.array([low, low + self.solver.road_resolution])
+            grid = np.array([low, low + spacing])
         effective = self.cams().effective_road(
             road, grid, half_length, resolution=self.solver.road_resolution
         )
@@ -717,22 +769,11 @@ class RigidRingTire(TireModel):
         times: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """States at ``times`` (the first is the initial state), shape (11, len(times))."""
-        steps = len(times) - 1
-        interval = float(times[1] - times[0])
         if self.solver.integrator == "cvodes":
             integrator = cvodes_integrator(grid, channels, times[1:], self.solver.tolerance)
             trajectory = np.asarray(integrator(x0=initial, p=parameters)["xf"])
         else:
-            speed = float(parameters[_PARAMETER_INDEX["speed"]])
-            substeps = self._rk4_substeps(initial, parameters, interval, speed)
-            offsets = stage_offsets(substeps)
-            stage_times = times[:-1, None] + interval * offsets[None, :]  # (steps, samples)
-            positions = initial[S] + speed * stage_times
-            road = _sample(grid, channels, positions.ravel())  # (3, steps * samples)
-            samples = len(offsets)
-            stacked = road.reshape(3, steps, samples).transpose(2, 0, 1).reshape(3 * samples, steps)
-            run = rk4_trajectory(steps, substeps, self.solver.compiled)
-            trajectory = np.asarray(run(initial, stacked, parameters, interval))
+            trajectory = self._integrate_rk4(initial, parameters, grid, channels, times)
         if not np.all(np.isfinite(trajectory)):
             raise FloatingPointError(
                 f"the {self.solver.integrator} integration produced non-finite states; "
@@ -740,27 +781,68 @@ class RigidRingTire(TireModel):
             )
         return np.column_stack([initial, trajectory])
 
+    def _integrate_rk4(
+        self,
+        initial: NDArray[np.float64],
+        parameters: NDArray[np.float64],
+        grid: NDArray[np.float64],
+        channels: NDArray[np.float64],
+        times: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Fixed-step RK4 in segments: fine substeps where the road changes, coarse elsewhere.
+
+        Where the effective road is constant over an output interval only stability and the
+        ringing need resolving; where it changes, the stage samples must also follow the road.
+        Consecutive intervals of one kind form a segment, integrated by one ``mapaccum`` call.
+        """
+        steps = len(times) - 1
+        interval = float(times[1] - times[0])
+        speed = float(parameters[_PARAMETER_INDEX["speed"]])
+        coarse, fine = self._rk4_substeps(initial, parameters, interval, speed)
+        start = initial[S] + speed * times[:-1]
+        active = _road_changes(grid, channels, start, start + speed * interval)
+        trajectory = np.empty((len(initial), steps))
+        state = initial
+        for first, last, changing in _segments(active):
+            substeps = fine if changing else coarse
+            offsets = stage_offsets(substeps)
+            stage_times = times[first:last, None] + interval * offsets[None, :]
+            road = _sample(grid, channels, (initial[S] + speed * stage_times).ravel())
+            count, samples = last - first, len(offsets)
+            stacked = road.reshape(3, count, samples).transpose(2, 0, 1)
+            block = rk4_integrate(
+                state, stacked.reshape(3 * samples, count), parameters, interval, substeps
+            )
+            trajectory[:, first:last] = block
+            state = block[:, -1]
+        return trajectory
+
     def _rk4_substeps(
         self, state: NDArray[np.float64], parameters: NDArray[np.float64], interval: float,
         speed: float,
-    ) -> int:  # fmt: skip
-        """RK4 substeps per output interval, for stability and for the road.
+    ) -> tuple[int, int]:  # fmt: skip
+        """RK4 substeps per output interval: (on a constant road, where the road changes).
 
-        Stability: h |lambda_max| <= 1.4 (RK4 is stable to about 2.8 on both axes). Road: the
-        stage samples are at most ``RK4_ROAD_SAMPLES_PER_STAGE`` road resolutions apart.
+        Both keep h |lambda_max| <= 0.8 (RK4 is stable to about 2.8; at 0.8 its numerical
+        damping of a mode is below 0.3 % of critical); where the road changes, the stage samples
+        are also at most ``RK4_ROAD_SAMPLES_PER_STAGE`` table spacings apart.
         """
         jac = np.asarray(ring_functions().jacobian(state, parameters, [0.0, 0.0, 0.0]))
         fastest = float(np.max(np.abs(np.linalg.eigvals(jac))))
-        stability = interval * fastest / 1.4
-        road = interval * speed / (2.0 * RK4_ROAD_SAMPLES_PER_STAGE * self.solver.road_resolution)
-        needed = max(1, math.ceil(max(stability, road)))
-        for substeps in (1, 2, 4, 8, 16, 32, 64):
-            if substeps >= needed:
-                return substeps
-        raise ValueError(
-            f"the output interval {interval:g} s needs {needed} RK4 substeps (more than 64; "
-            f"fastest eigenvalue {fastest:.3g} 1/s); raise sample_rate or use 'cvodes'"
-        )
+        stability = interval * fastest / 0.8
+        road = interval * speed / (2.0 * RK4_ROAD_SAMPLES_PER_STAGE * self.solver.table_spacing)
+        choices = (1, 2, 4, 8, 16, 32, 64)
+        coarse_needed = max(1, math.ceil(stability))
+        fine_needed = max(coarse_needed, math.ceil(road))
+        if fine_needed > choices[-1]:
+            raise ValueError(
+                f"the output interval {interval:g} s needs {fine_needed} RK4 substeps (more "
+                f"than 64; fastest eigenvalue {fastest:.3g} 1/s); raise sample_rate or use "
+                "'cvodes'"
+            )
+        coarse = next(n for n in choices if n >= coarse_needed)
+        fine = next(n for n in choices if n >= fine_needed)
+        return coarse, fine
 
 
 # ---------------------------------------------------------------------- helpers
@@ -803,6 +885,58 @@ def _sample(
 
 
 _PARAMETER_INDEX = {name: i for i, name in enumerate(CONSTANT_NAMES)}
+
+
+def _road_changes(
+    grid: NDArray[np.float64],
+    channels: NDArray[np.float64],
+    begin: NDArray[np.float64],
+    end: NDArray[np.float64],
+) -> NDArray[np.bool_]:
+    """Per interval [begin_k, end_k]: does any road channel vary on it (table points inside)?"""
+    varying = np.zeros(len(grid), dtype=bool)
+    step = np.any(np.abs(np.diff(channels, axis=1)) > 1e-12, axis=0)
+    varying[:-1] |= step
+    varying[1:] |= step
+    counts = np.concatenate([[0], np.cumsum(varying)])
+    # a margin of one road resolution either side catches the segment that holds a kink
+    low = np.searchsorted(grid, begin, side="left") - 1
+    high = np.searchsorted(grid, end, side="right") + 1
+    low = np.clip(low, 0, len(grid))
+    high = np.clip(high, 0, len(grid))
+    return np.asarray(counts[high] - counts[low] > 0)
+
+
+def _state_table(
+    times: NDArray[np.float64],
+    states: NDArray[np.float64],
+    inputs: RingInputs,
+    grid: NDArray[np.float64],
+    channels: NDArray[np.float64],
+) -> dict[str, NDArray[np.float64]]:
+    """Time, states and outputs by name; the outputs evaluated by the NumPy backend."""
+    belt_road = _sample(grid, channels, states[S] + states[DX])
+
+    def road(_: object) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        return belt_road[0], belt_road[1], belt_road[2]
+
+    _, outputs = ring_derivatives(list(states), inputs, road, NUMPY)
+    data = {"t": times}
+    data.update({name: states[i] for i, name in enumerate(STATE_NAMES)})
+    data.update(
+        {name: np.broadcast_to(np.asarray(outputs[name], dtype=np.float64), times.shape).copy()
+         for name in OUTPUT_NAMES}
+    )  # fmt: skip
+    return data
+
+
+def _segments(flags: NDArray[np.bool_]) -> list[tuple[int, int, bool]]:
+    """Runs of equal flags as (first, last exclusive, flag)."""
+    if len(flags) == 0:
+        return []
+    edges = np.flatnonzero(np.diff(flags.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [len(flags)]])
+    return [(int(a), int(b), bool(flags[a])) for a, b in itertools.pairwise(bounds)]
 
 
 def _newton(

@@ -176,20 +176,87 @@ def stage_offsets(substeps: int) -> np.ndarray:
     return np.arange(2 * substeps + 1) / (2.0 * substeps)
 
 
-@functools.lru_cache(maxsize=32)
-def rk4_trajectory(steps: int, substeps: int, compiled: bool = False) -> ca.Function:
-    """Fixed-step RK4 over ``steps`` output intervals, ``substeps`` per interval (cached).
+#: Output intervals per call of the accumulated RK4 block (amortises the per-call overhead).
+RK4_BLOCK = 10
 
-    The function maps ``(x0, U, p, h)`` to the states after each interval, with ``U`` the road
-    at the belt, sampled at the :func:`stage_offsets` of every interval and shifted to the belt
-    position to first order (``w(s + dx) = w(s) + w'(s) dx``): shape (3 (2 substeps + 1), steps).
+
+def rk4_integrate(
+    initial: np.ndarray, road: np.ndarray, parameters: np.ndarray, interval: float, substeps: int
+) -> np.ndarray:
+    """Fixed-step RK4 over ``road.shape[1]`` output intervals; the states after each.
+
+    Parameters
+    ----------
+    initial : ndarray
+        State at the start (11).
+    road : ndarray
+        The road at the belt for every interval, sampled at the :func:`stage_offsets` of the
+        interval, each sample (w, dw/dx, beta_y): shape (3 (2 substeps + 1), intervals).
+        The sample is shifted to the belt position to first order, w(s + dx) = w(s) + w'(s) dx.
+    parameters : ndarray
+        Packed parameters (:func:`pack_parameters`).
+    interval : float
+        Output interval [s].
+    substeps : int
+        RK4 steps per interval.
+
+    Returns
+    -------
+    ndarray
+        States after each interval, shape (11, intervals).
     """
-    return _rk4_interval(substeps, compiled).mapaccum("ring_rk4_run", steps)
+    steps = road.shape[1]
+    blocks, rest = divmod(steps, RK4_BLOCK)
+    parts = []
+    state = initial
+    if blocks:
+        final, trajectory = _rk4_blocks(blocks, substeps)(
+            state, road[:, : blocks * RK4_BLOCK], parameters, interval
+        )
+        parts.append(np.asarray(trajectory))
+        state = np.asarray(final)[:, -1]  # mapaccum returns the accumulator after every block
+    if rest:
+        _, trajectory = _rk4_single(rest, substeps)(
+            state, road[:, blocks * RK4_BLOCK :], parameters, interval
+        )
+        parts.append(np.asarray(trajectory))
+    return np.hstack(parts)
+
+
+@functools.lru_cache(maxsize=64)
+def _rk4_blocks(blocks: int, substeps: int) -> ca.Function:
+    """``blocks`` calls of an unrolled block of RK4_BLOCK intervals (cached)."""
+    return _rk4_block(RK4_BLOCK, substeps).mapaccum("ring_rk4_blocks", blocks, 1)
+
+
+@functools.lru_cache(maxsize=64)
+def _rk4_single(steps: int, substeps: int) -> ca.Function:
+    """``steps`` calls of a one-interval block (the remainder of a run, cached)."""
+    return _rk4_block(1, substeps).mapaccum("ring_rk4_rest", steps, 1)
 
 
 @functools.lru_cache(maxsize=16)
-def _rk4_interval(substeps: int, compiled: bool) -> ca.Function:
-    """One output interval of ``substeps`` RK4 steps (optionally compiled to C by CasADi's JIT)."""
+def _rk4_block(size: int, substeps: int) -> ca.Function:
+    """(x, U[3 samples, size], p, h) -> (x after the block, states after each interval)."""
+    interval = _rk4_interval(substeps)
+    samples = 3 * (2 * substeps + 1)
+    state = ca.SX.sym("x", N_STATES)
+    road = ca.SX.sym("U", samples, size)
+    parameters = ca.SX.sym("p", ring_functions().n_parameters)
+    step = ca.SX.sym("h")
+    current = state
+    states = []
+    for column in range(size):
+        current = interval(current, road[:, column], parameters, step)
+        states.append(current)
+    return ca.Function(
+        "ring_rk4_block", [state, road, parameters, step], [current, ca.horzcat(*states)]
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def _rk4_interval(substeps: int) -> ca.Function:
+    """One output interval of ``substeps`` RK4 steps."""
     functions = ring_functions()
     f = functions.derivatives
     samples = 2 * substeps + 1
@@ -214,7 +281,4 @@ def _rk4_interval(substeps: int, compiled: bool) -> ca.Function:
         x4 = x + h * k3
         k4 = f(x4, parameters, road_at(end, x4))
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    options: dict[str, Any] = {}
-    if compiled:
-        options = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
-    return ca.Function("ring_rk4", [state, road, parameters, step], [x], options)
+    return ca.Function("ring_rk4", [state, road, parameters, step], [x])
