@@ -103,3 +103,43 @@ def test_si_unit_labels() -> None:
     assert si_unit_label({"time": -1}) == "Hz"
     assert si_unit_label({"length": 1, "time": -2}) == "m/s^2"
     assert si_unit_label({}) == ""
+
+
+def test_run_cleat_writes_the_timeseries_and_both_figures(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import pandas as pd
+
+    out = tmp_path / "cleat"
+    spec = "trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=1"
+    arguments = ["run", "cleat", "--tire", "205/60R15", "--speed-kph", "60", "--load", "4000",
+                 "--cleat", spec, "--out", str(out), "--integrator", "rk4"]  # fmt: skip
+    assert main(arguments) == 0
+    table = pd.read_csv(out / "timeseries.csv")
+    assert list(table.columns) == ["t", "x", "Fx", "Fz", "My", "Fz_contact", "w", "beta_y"]
+    assert table["t"].iloc[-1] >= 1.0  # at least a second of rolling for the spectrum
+    assert table["Fz"].iloc[0] == pytest.approx(4000.0, rel=1e-6)
+    assert table["Fz"].max() > 5000.0
+    for figure in ("forces.png", "spectrum.png"):
+        assert (out / figure).read_bytes()[:4] == b"\x89PNG"
+    assert "Fz 3" in capsys.readouterr().out
+
+
+def test_run_cleat_with_a_free_axle_and_a_tir_path(tmp_path: Path) -> None:
+    out = tmp_path / "free"
+    arguments = ["run", "cleat", "--tire", str(tire_file("205/55R16")), "--speed-kph", "30",
+                 "--load", "3000", "--cleat", "triangle:height=0.01,base_length=0.1,start=1",
+                 "--axle", "free", "--out", str(out), "--integrator", "rk4"]  # fmt: skip
+    assert main(arguments) == 0
+    assert (out / "timeseries.csv").stat().st_size > 1000
+
+
+def test_run_cleat_with_an_unknown_tire_names_the_bundled_ones(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    arguments = ["run", "cleat", "--tire", "999/99R99", "--speed-kph", "30", "--load", "3000",
+                 "--cleat", "step:height=0.01", "--out", str(tmp_path / "x")]  # fmt: skip
+    assert main(arguments) == 2
+    err = capsys.readouterr().err
+    assert "205/55R16" in err and "999/99R99" in err
+    assert not (tmp_path / "x").exists()  # nothing half-written

@@ -25,8 +25,14 @@ logger = logging.getLogger("tiremodels")
 
 __all__ = ["main"]
 
-_SI_SYMBOLS = {"length": "m", "force": "N", "angle": "rad", "mass": "kg", "time": "s",
-               "pressure": "Pa"}  # fmt: skip
+_SI_SYMBOLS = {
+    "length": "m",
+    "force": "N",
+    "angle": "rad",
+    "mass": "kg",
+    "time": "s",
+    "pressure": "Pa",
+}
 
 
 def si_unit_label(exponents: Mapping[str, int]) -> str:
@@ -90,6 +96,84 @@ def _road_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _resolve_tire(text: str) -> Path:
+    """A ``.tir`` path, or the designation of a bundled tire file ("205/60R15")."""
+    from tiremodels.data import tire_file
+
+    path = Path(text)
+    if path.is_file():
+        return path
+    try:
+        return tire_file(text)
+    except KeyError:
+        raise FileNotFoundError(
+            f"--tire {text!r} is neither a file nor a bundled tire ({_bundled_names()})"
+        ) from None
+
+
+def _bundled_names() -> str:
+    from tiremodels.data import available_tires
+
+    return ", ".join(available_tires())
+
+
+def _run_cleat(args: argparse.Namespace) -> int:
+    from tiremodels.plots import plot_road_run, plot_road_run_spectra
+    from tiremodels.report import atomic_folder
+    from tiremodels.rigidring import RigidRingTire, SolverOptions
+    from tiremodels.rigs import Modal, RoadRun, RoadRunResult
+    from tiremodels.road import parse_road_spec
+
+    road = parse_road_spec(args.cleat)
+    extent = getattr(road, "feature_extent", None)
+    if extent is None and args.distance is None:
+        raise ValueError(f"--cleat {args.cleat!r} has no extent: give --distance [m]")
+    speed = args.speed_kph / 3.6
+    start = args.start if args.start is not None else (extent[0] - 0.5 if extent else 0.0)
+    if args.distance is not None:
+        distance = args.distance
+    else:  # past the cleat by --after, and at least 1 s of rolling for a useful spectrum
+        assert extent is not None
+        distance = max(extent[1] + args.after - start, speed * 1.0)
+    model = RigidRingTire.from_tir(
+        _resolve_tire(args.tire), solver=SolverOptions(integrator=args.integrator)
+    )
+    rig = RoadRun(
+        road=road,
+        speed=speed,
+        load=args.load,
+        start=start,
+        distance=distance,
+        axle=args.axle,
+        sample_rate=args.sample_rate,
+    )
+    result = model.run(rig)
+    assert isinstance(result, RoadRunResult)
+    modes = model.run(Modal(load=args.load, speed=speed)).modes  # type: ignore[attr-defined]
+    table = result.timeseries
+    export = table[
+        ["t", "x", "Fx", "Fz", "My", "contact_normal_force", "effective_height", "effective_slope"]
+    ].rename(
+        columns={
+            "contact_normal_force": "Fz_contact",
+            "effective_height": "w",
+            "effective_slope": "beta_y",
+        }
+    )
+    out = Path(args.out)
+    with atomic_folder(out) as folder:
+        export.to_csv(folder / "timeseries.csv", index=False)
+        plot_road_run(result).savefig(folder / "forces.png", dpi=110)
+        plot_road_run_spectra(result, modal=modes).savefig(folder / "spectrum.png", dpi=110)
+    print(
+        f"wrote {out}/timeseries.csv, forces.png, spectrum.png: {rig.describe()}; "
+        f"Fz {table['Fz'].min():.0f}..{table['Fz'].max():.0f} N, "
+        f"Fx {table['Fx'].min():.0f}..{table['Fx'].max():.0f} N "
+        f"({result.wall_time * 1e3:.0f} ms)"
+    )
+    return 0
+
+
 def _overview(args: argparse.Namespace) -> int:
     from tiremodels.overview import build_overview
 
@@ -132,6 +216,42 @@ def _parser() -> argparse.ArgumentParser:
     plot.add_argument("--x-min", type=float, default=None, help="start of the plot [m]")
     plot.add_argument("--x-max", type=float, default=None, help="end of the plot [m]")
     plot.set_defaults(handler=_road_plot)
+
+    run = commands.add_parser("run", help="run a virtual test").add_subparsers(
+        dest="run_command", metavar="TEST", required=True
+    )
+    cleat = run.add_parser(
+        "cleat",
+        help="roll the rigid-ring tire over a cleat",
+        description="Writes OUT/timeseries.csv (t [s], x [m], Fx, Fz [N], My [N m], "
+        "Fz_contact [N], w [m], beta_y [rad]; ISO-W), OUT/forces.png and OUT/spectrum.png.",
+    )
+    cleat.add_argument("--tire", required=True, help=".tir file or a bundled size (205/60R15)")
+    cleat.add_argument("--speed-kph", type=float, required=True, help="forward speed [km/h]")
+    cleat.add_argument("--load", type=float, required=True, help="vertical load [N]")
+    cleat.add_argument(
+        "--cleat",
+        required=True,
+        help="road spec, e.g. trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=1",
+    )
+    cleat.add_argument("--axle", choices=("fixed", "free"), default="fixed")
+    cleat.add_argument("--out", required=True, help="output folder")
+    cleat.add_argument("--sample-rate", type=float, default=2000.0, help="output rate [Hz]")
+    cleat.add_argument(
+        "--start",
+        type=float,
+        default=None,
+        help="road position at t = 0 [m] (default: 0.5 m before the cleat)",
+    )
+    cleat.add_argument(
+        "--after",
+        type=float,
+        default=1.0,
+        help="distance to roll past the cleat [m] (default 1; at least 1 s is rolled)",
+    )
+    cleat.add_argument("--distance", type=float, default=None, help="distance to roll [m]")
+    cleat.add_argument("--integrator", choices=("cvodes", "rk4"), default="cvodes")
+    cleat.set_defaults(handler=_run_cleat)
 
     overview = commands.add_parser(
         "overview", help="report on the bundled tire files and the reference roads"

@@ -18,6 +18,8 @@ import os
 import re
 import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,7 +28,7 @@ from matplotlib.figure import Figure
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["Report"]
+__all__ = ["Report", "atomic_folder"]
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -42,6 +44,31 @@ th, td { border: 1px solid #ccc; padding: 0.2rem 0.5rem; text-align: right; }
 th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
 .meta { color: #666; font-size: 0.85rem; }
 """
+
+
+@contextmanager
+def atomic_folder(target: Path) -> Iterator[Path]:
+    """Fill a temporary sibling folder, then put it in place of ``target`` in one rename.
+
+    On any error the temporary folder is removed and ``target`` is left as it was, so a reader
+    never sees a half-written folder.
+    """
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
+    try:
+        yield staging
+        if target.exists():
+            backup = target.with_name(f".{target.name}.old")
+            if backup.exists():
+                shutil.rmtree(backup)
+            target.rename(backup)
+            staging.rename(target)
+            shutil.rmtree(backup)
+        else:
+            staging.rename(target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
 
 
 @dataclass
@@ -157,9 +184,7 @@ class Report:
         target = Path(folder)
         if target.exists() and not overwrite:
             raise FileExistsError(f"report folder {target} exists (overwrite=False)")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
-        try:
+        with atomic_folder(target) as staging:
             (staging / "figures").mkdir()
             (staging / "tables").mkdir()
             for block in self._blocks:
@@ -168,17 +193,5 @@ class Report:
                 if block.table is not None:
                     block.table.to_csv(staging / "tables" / f"{block.name}.csv", index=False)
             (staging / "report.html").write_text(self._render(), encoding="utf-8")
-            if target.exists():
-                backup = target.with_name(f".{target.name}.old")
-                if backup.exists():
-                    shutil.rmtree(backup)
-                target.rename(backup)
-                staging.rename(target)
-                shutil.rmtree(backup)
-            else:
-                staging.rename(target)
-        except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
-            raise
         logger.info("report written to %s", target / "report.html")
         return target / "report.html"
