@@ -1,14 +1,15 @@
-"""The overview report: the bundled tires side by side and the reference roads, analysed.
+"""The overview report: the bundled tires side by side, the reference roads, the rigid ring.
 
 This is what ``tiremodels overview`` writes (the README's main job until the study command lands).
 It reads only data the package ships:
 
 * the three bundled ``.tir`` files: geometry, inertia, stiffness, in-plane ring frequencies, and
   the contact patch at the nominal load from the MF contact-length law
-  ``a = R0 (Q_RA2 rho/R0 + Q_RA1 sqrt(rho/R0))`` with ``rho = FNOMIN / VERTICAL_STIFFNESS``
-  (``docs/theory/roads.md`` and REFERENCE section 2.1);
+  (``docs/theory/magic_formula.md``);
 * the source papers' cleats and an ISO 8608 class C road, whose Welch PSD is compared with the
-  class lines, and a coarse texture road whose third-octave levels are compared with its targets.
+  class lines, and a coarse texture road whose third-octave levels are compared with its targets;
+* the rigid-ring model of each tire: its modes, and the trapezoidal cleat run at the paper's speeds
+  (1.12, 30, 60 km/h).
 """
 
 from __future__ import annotations
@@ -22,8 +23,11 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from tiremodels.data import available_tires
+from tiremodels.plots import plot_road_run
 from tiremodels.properties import TireProperties
 from tiremodels.report import Report
+from tiremodels.rigidring import RigidRingTire, SolverOptions
+from tiremodels.rigs import Modal, RoadRun, RoadRunResult
 from tiremodels.road import (
     ISO8608_CLASSES,
     ISO8608Road,
@@ -158,6 +162,55 @@ def _texture_figure(road: TextureRoad) -> tuple[Figure, pd.DataFrame]:
     return figure, table
 
 
+PAPER_CLEAT = TrapezoidCleat(height=0.01, top_length=0.05, ramp_length=0.01, start=1.0)
+PAPER_SPEEDS_KPH = (1.12, 30.0, 60.0)
+
+
+def _rigid_ring_section(report: Report, tires: dict[str, TireProperties]) -> None:
+    """Modes of every tire's rigid ring, and the cleat runs of the 205/60 R15 (TNO values)."""
+    modes = []
+    peaks = []
+    for name, properties in tires.items():
+        model = RigidRingTire(properties, solver=SolverOptions(integrator="rk4"))
+        load = properties.value("FNOMIN")
+        table = model.run(Modal(load=load)).modes  # type: ignore[attr-defined]
+        modes.extend(
+            {"tire": name, "load_N": load, "mode": row["label"], "frequency_Hz": row["frequency"],
+             "damping_ratio": row["damping_ratio"]}
+            for _, row in table.iterrows()
+        )  # fmt: skip
+        for kph in PAPER_SPEEDS_KPH:
+            result = model.run(_cleat_rig(kph, load))
+            assert isinstance(result, RoadRunResult)
+            series = result.timeseries
+            peaks.append(
+                {"tire": name, "speed_kph": kph, "Fz_max_N": series["Fz"].max(),
+                 "Fz_min_N": series["Fz"].min(), "Fx_min_N": series["Fx"].min(),
+                 "Fx_max_N": series["Fx"].max(), "wall_time_ms": 1e3 * result.wall_time}
+            )  # fmt: skip
+            if name == "205/60R15":
+                report.add_figure(
+                    f"cleat_{kph:g}kph".replace(".", "_"),
+                    plot_road_run(result),
+                    f"205/60 R15 rigid ring over the 10 mm trapezoidal cleat at {kph:g} km/h.",
+                )
+    report.add_table("rigid_ring_modes", pd.DataFrame(modes))
+    report.add_table("rigid_ring_cleat_peaks", pd.DataFrame(peaks))
+
+
+def _cleat_rig(speed_kph: float, load: float) -> RoadRun:
+    speed = speed_kph / 3.6
+    quasi_static = speed_kph < 5.0
+    return RoadRun(
+        road=PAPER_CLEAT,
+        speed=speed,
+        load=load,
+        start=0.6,
+        distance=0.9 if quasi_static else max(1.6, speed * 0.5),
+        sample_rate=200.0 if quasi_static else 2000.0,
+    )
+
+
 def build_overview(folder: Path) -> Path:
     """Write the overview report folder and return the path of its ``report.html``.
 
@@ -168,11 +221,12 @@ def build_overview(folder: Path) -> Path:
     """
     tires = {name: TireProperties.from_tir(path) for name, path in available_tires().items()}
     report = Report(
-        "tiremodels overview: bundled tires and reference roads",
+        "tiremodels overview: bundled tires, reference roads, rigid ring",
         summary=(
             "The tire property files shipped with tiremodels (how each number was obtained: "
-            "docs/data.md) and the road inputs of the source papers, checked against the "
-            "spectra they are built from. Models and studies join this report as they land."
+            "docs/data.md), the road inputs of the source papers, checked against the "
+            "spectra they are built from, and the rigid-ring model of each tire. Studies join "
+            "this report as they land."
         ),
     )
     report.add_section(
@@ -196,4 +250,10 @@ def build_overview(folder: Path) -> Path:
     )
     report.add_figure("texture", texture_figure, "Texture profile and third-octave levels.")
     report.add_table("texture_levels", texture_table)
+    report.add_section(
+        "Rigid ring",
+        "The 2-D SWIFT-type rigid ring of each tire (docs/theory/rigid_ring.md): its modes at the "
+        "nominal load (axle locked), and the 10 mm trapezoidal cleat at the paper's speeds.",
+    )
+    _rigid_ring_section(report, tires)
     return report.write(folder)

@@ -273,10 +273,11 @@ print(modes_rolling.to_string(index=False, float_format="{:.3f}".format))
 #   tread (the contact acts as a spring $K_x/\sigma$ at standstill and as a damper when
 #   rolling), with the sidewall barely twisted. It depends on the rim inertia, a parameter of
 #   the wheel, not of the tire file.
-# * **Fore-aft / wind-up** (75-80 Hz): the belt moving fore-aft and rotating against the rim.
-#   The contact couples the two: standing, the belt cannot slide on the road, so these mix into
-#   modes labelled "anti-phase rotation (wind-up)"; rolling, the slip relaxes, and a clean
-#   fore-aft mode near `FREQ_LONG` (about 80 Hz) appears.
+# * **Fore-aft** (75-80 Hz): the belt moving fore-aft against the rim. The contact couples it
+#   to the belt's rotation: standing, the belt cannot slide on the road, so the mode is a mix of
+#   translation and rotation (about 75 Hz); rolling, the slip relaxes, and it moves towards
+#   `FREQ_LONG` (about 80 Hz). The label names the motion that holds most of the mode's
+#   kinetic energy.
 # * **Wind-up** (about 125-135 Hz): the belt twisting against the rim with the contact spring
 #   holding it; this is above the range in which the rigid ring is meant to be used.
 #
@@ -399,7 +400,7 @@ for row, column in enumerate(("Fz", "Fx")):
     spectrum = spectra[column]
     ax.plot(spectrum.frequency, spectrum.amplitude, color="k", lw=1.5, label=f"{column} spectrum")
     for index, mode in modes_rolling.iterrows():
-        short = mode["label"].replace("anti-phase rotation (wind-up)", "wind-up")
+        short = mode["label"]
         ax.axvline(mode["frequency"], color=f"C{index + 2}", lw=1.2, ls=":",
                    label=f"Modal: {short} {mode['frequency']:.0f} Hz")  # fmt: skip
     found = [peak for name, peak in peaks.items() if name.startswith(column)]

@@ -88,9 +88,9 @@ def test_unloaded_belt_modes_are_the_tir_frequencies(tire: RigidRingTire) -> Non
 
 
 def test_loaded_modes_include_fore_aft_and_both_rotations(tire: RigidRingTire) -> None:
-    labels = set(tire.run(Modal(load=4000.0, speed=60 / 3.6)).modes["label"])
-    assert {"vertical", "fore-aft", "in-phase rotation"} <= labels
-    assert any("anti-phase" in label for label in labels)
+    for speed in (0.0, 60 / 3.6):
+        labels = list(tire.run(Modal(load=4000.0, speed=speed)).modes["label"])
+        assert sorted(labels) == ["fore-aft", "in-phase rotation", "vertical", "wind-up"]
 
 
 def test_in_phase_rotation_frequency_falls_as_rim_inertia_rises(tire: RigidRingTire) -> None:

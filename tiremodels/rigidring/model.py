@@ -970,19 +970,20 @@ def _newton(
 
 
 def _mode_label(vector: NDArray[np.complex128], keep: list[int], constants: RingConstants) -> str:
-    """Name a mode by where its kinetic energy sits (velocity components of the eigenvector)."""
+    """Name a mode by where its kinetic energy sits (velocity components of the eigenvector).
+
+    Belt fore-aft, belt vertical, belt rotation or rim rotation, whichever holds most; a rotation
+    is "in-phase rotation" when belt and rim turn together, "wind-up" when against each other.
+    """
     component = dict(zip(keep, vector, strict=True))
     energies = {
         "fore-aft": constants.belt_mass * abs(component[VDX]) ** 2,
         "vertical": constants.belt_mass * abs(component[VZB]) ** 2,
-        "rotation": constants.belt_inertia * abs(component[WB]) ** 2
-        + constants.rim_inertia * abs(component[WA]) ** 2,
+        "belt rotation": constants.belt_inertia * abs(component[WB]) ** 2,
+        "rim rotation": constants.rim_inertia * abs(component[WA]) ** 2,
     }
     kind = max(energies, key=energies.__getitem__)
-    if kind != "rotation":
+    if kind in ("fore-aft", "vertical"):
         return kind
-    belt, rim = component[WB], component[WA]
-    if abs(rim) < 1e-3 * abs(belt):
-        return "wind-up (belt)"
-    in_phase = (belt * np.conj(rim)).real > 0
-    return "in-phase rotation" if in_phase else "anti-phase rotation (wind-up)"
+    in_phase = (component[WB] * np.conj(component[WA])).real > 0
+    return "in-phase rotation" if in_phase else "wind-up"
