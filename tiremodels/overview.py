@@ -168,8 +168,8 @@ PAPER_SPEEDS_KPH = (1.12, 30.0, 60.0)
 
 def _rigid_ring_section(report: Report, tires: dict[str, TireProperties]) -> None:
     """Modes of every tire's rigid ring, and the cleat runs of the 205/60 R15 (TNO values)."""
-    modes = []
-    peaks = []
+    modes: list[dict[str, object]] = []
+    peaks: list[dict[str, object]] = []
     for name, properties in tires.items():
         model = RigidRingTire(properties, solver=SolverOptions(integrator="rk4"))
         load = properties.value("FNOMIN")
