@@ -18,6 +18,7 @@ import logging
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Literal
 
 from tiremodels import __version__
 
@@ -174,6 +175,43 @@ def _run_cleat(args: argparse.Namespace) -> int:
     return 0
 
 
+def _study_run(args: argparse.Namespace) -> int:
+    from tiremodels.study import run_study
+
+    executor: Literal["serial", "processes", "dask"] = "serial"
+    if args.scheduler:
+        executor = "dask"
+    elif args.workers > 1:
+        executor = "processes"
+    result = run_study(
+        args.file,
+        args.out,
+        executor=executor,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        retry_failed=args.retry_failed,
+        progress=not args.quiet,
+    )
+    failed = int((result.runs["status"] != "ok").sum())
+    print(
+        f"wrote {result.report} ({len(result.runs)} runs, {failed} failed, "
+        f"{result.wall_time:.1f} s)"
+    )
+    for _, row in result.comparison.iterrows():
+        print(f"  paper: {row['paper']} -> {row['agreement']}")
+    return 0
+
+
+def _study_list(args: argparse.Namespace) -> int:
+    from tiremodels.study import bundled_studies, load_study
+
+    for name, path in bundled_studies().items():
+        spec = load_study(path)
+        runs = len(spec.design().runs()) * len(spec.speeds_kph)
+        print(f"{name:<32} {runs:>4} runs  {spec.title}")
+    return 0
+
+
 def _overview(args: argparse.Namespace) -> int:
     from tiremodels.overview import build_overview
 
@@ -252,6 +290,27 @@ def _parser() -> argparse.ArgumentParser:
     cleat.add_argument("--distance", type=float, default=None, help="distance to roll [m]")
     cleat.add_argument("--integrator", choices=("cvodes", "rk4"), default="cvodes")
     cleat.set_defaults(handler=_run_cleat)
+
+    study = commands.add_parser("study", help="DOE studies").add_subparsers(
+        dest="study_command", metavar="ACTION", required=True
+    )
+    study_run = study.add_parser(
+        "run",
+        help="run a study file (or a bundled study by name) and write its report",
+        description="Writes OUT/report.html, OUT/figures/*.png, OUT/tables/*.csv; the run store "
+        "OUT/runs/ lets a rerun skip every finished run.",
+    )
+    study_run.add_argument("file", help="study TOML file, or a name from `tiremodels study list`")
+    study_run.add_argument("--out", required=True, help="output folder")
+    where = study_run.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=1, help="local worker processes")
+    where.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://...)")
+    study_run.add_argument(
+        "--retry-failed", action="store_true", help="run again the runs that failed before"
+    )
+    study_run.set_defaults(handler=_study_run)
+    study_list = study.add_parser("list", help="the bundled studies")
+    study_list.set_defaults(handler=_study_list)
 
     overview = commands.add_parser(
         "overview", help="report on the bundled tire files and the reference roads"

@@ -185,13 +185,39 @@ class Report:
         if target.exists() and not overwrite:
             raise FileExistsError(f"report folder {target} exists (overwrite=False)")
         with atomic_folder(target) as staging:
-            (staging / "figures").mkdir()
-            (staging / "tables").mkdir()
-            for block in self._blocks:
-                if block.figure is not None:
-                    block.figure.savefig(staging / "figures" / f"{block.name}.png", dpi=110)
-                if block.table is not None:
-                    block.table.to_csv(staging / "tables" / f"{block.name}.csv", index=False)
-            (staging / "report.html").write_text(self._render(), encoding="utf-8")
+            self._write_parts(staging)
         logger.info("report written to %s", target / "report.html")
         return target / "report.html"
+
+    def write_into(self, folder: str | os.PathLike[str]) -> Path:
+        """Write ``report.html``, ``figures/`` and ``tables/`` into an existing folder.
+
+        Other content of the folder (a study's run store) is kept. The three parts are made in a
+        temporary folder and then moved in, ``report.html`` last, so the page never points at
+        figures that are not there yet.
+        """
+        target = Path(folder)
+        target.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".report-", dir=target))
+        try:
+            self._write_parts(staging)
+            for part in ("figures", "tables"):
+                destination = target / part
+                if destination.exists():
+                    shutil.rmtree(destination)
+                (staging / part).rename(destination)
+            os.replace(staging / "report.html", target / "report.html")
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+        logger.info("report written to %s", target / "report.html")
+        return target / "report.html"
+
+    def _write_parts(self, folder: Path) -> None:
+        (folder / "figures").mkdir()
+        (folder / "tables").mkdir()
+        for block in self._blocks:
+            if block.figure is not None:
+                block.figure.savefig(folder / "figures" / f"{block.name}.png", dpi=110)
+            if block.table is not None:
+                block.table.to_csv(folder / "tables" / f"{block.name}.csv", index=False)
+        (folder / "report.html").write_text(self._render(), encoding="utf-8")

@@ -1,0 +1,139 @@
+"""Responses: from a rig result to the named numbers a study analyses.
+
+A response function takes a road-run result (and, for a correlation, a reference result of the same
+rig) and returns named floats. Names are ``"<signal>_<metric>"``, e.g. ``"Fz_peak_frequency"``.
+
+Metrics of a force spectrum (the paper's Experiment 2): the amplitude spectrum of the free
+ringing after the road feature (from where the effective road is flat again; the whole record for a
+model without an effective road), its last value removed, without a window (a free decay that
+ends near rest, ``docs/theory/signals.md``) and zero-padded; in the band ``[f_min, f_max]``:
+``peak_amplitude`` [N], ``peak_frequency`` [Hz] and ``damping_ratio`` [-] by the half-power
+width (one-sided, from the crossing above the peak, when a heavily damped spectrum has none below
+it). The impact itself has a broadband spectrum with no half-power width; the ringing after it
+is what carries the tire's frequencies and damping.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from tiremodels.rigs import RoadRunResult
+from tiremodels.signals import (
+    Peak,
+    SignalError,
+    Spectrum,
+    amplitude_spectrum,
+    correlation,
+    find_peak,
+    half_power_damping,
+)
+
+__all__ = ["SPECTRUM_METRICS", "correlation_response", "spectrum_responses"]
+
+SPECTRUM_METRICS: tuple[str, ...] = ("peak_amplitude", "peak_frequency", "damping_ratio")
+PADDING = 8
+
+
+def _column(result: RoadRunResult, name: str) -> np.ndarray:
+    table = result.timeseries
+    if name not in table.columns:
+        raise KeyError(f"signal {name!r} is not in the run; it has {list(table.columns)}")
+    return table[name].to_numpy(dtype=float)
+
+
+def correlation_response(
+    result: RoadRunResult, reference: RoadRunResult, signal: str = "contact_normal_force"
+) -> dict[str, float]:
+    """Pearson correlation of one signal with the same signal of a reference run [-].
+
+    The two are compared over road position ``x`` on their common range.
+    """
+    value = correlation(
+        _column(result, "x"), _column(result, signal),
+        _column(reference, "x"), _column(reference, signal),
+    )  # fmt: skip
+    return {f"{signal}_correlation": float(value)}
+
+
+def spectrum_responses(
+    result: RoadRunResult,
+    signals: Sequence[str] = ("Fx", "Fz"),
+    f_min: float = 20.0,
+    f_max: float = 200.0,
+) -> dict[str, float]:
+    """Peak amplitude [N], peak frequency [Hz] and half-power damping ratio [-] per signal.
+
+    Raises
+    ------
+    SignalError
+        If a spectrum has no half-power crossing on both sides of its peak in the band (the
+        run is then recorded as failed with that message).
+    """
+    rate = result.sample_rate
+    begin = _free_ringing_start(result)
+    responses: dict[str, float] = {}
+    for signal in signals:
+        values = _column(result, signal)[begin:]
+        if len(values) < 16:
+            raise SignalError(
+                f"{signal}: only {len(values)} samples after the road feature; roll further"
+            )
+        values = values - values[-1]  # the level it settles to
+        spectrum = amplitude_spectrum(
+            values, rate, window="boxcar", detrend=None, pad_to=PADDING * len(values)
+        )
+        peak = find_peak(spectrum, f_min=f_min, f_max=f_max)
+        try:
+            damping = half_power_damping(spectrum, f_min=f_min, f_max=f_max)
+        except SignalError:
+            damping = _upper_half_power_damping(spectrum, peak, f_max, signal)
+        responses[f"{signal}_peak_amplitude"] = peak.amplitude
+        responses[f"{signal}_peak_frequency"] = peak.frequency
+        responses[f"{signal}_damping_ratio"] = damping
+    return responses
+
+
+def _upper_half_power_damping(spectrum: Spectrum, peak: Peak, f_max: float, signal: str) -> float:
+    """One-sided half-power damping, zeta = (f2 - f_peak) / f_peak, from the upper crossing.
+
+    Used when the spectrum has no half-power crossing below its peak: a heavily damped ringing
+    (the paper's damping levels reach 0.5) whose spectrum falls from the band's lower edge.
+    """
+    frequency, amplitude = spectrum.frequency, spectrum.amplitude
+    level = peak.amplitude / np.sqrt(2.0)
+    above = (frequency > peak.frequency) & (frequency <= f_max) & (amplitude <= level)
+    if not np.any(above):
+        raise SignalError(
+            f"{signal}: no half-power crossing on either side of the peak at "
+            f"{peak.frequency:.4g} Hz below {f_max:g} Hz"
+        )
+    index = int(np.flatnonzero(above)[0])
+    f1, f2 = frequency[index - 1], frequency[index]
+    a1, a2 = amplitude[index - 1], amplitude[index]
+    crossing = f1 + (a1 - level) * (f2 - f1) / (a1 - a2) if a1 != a2 else f2
+    return float((crossing - peak.frequency) / peak.frequency)
+
+
+def _free_ringing_start(result: RoadRunResult) -> int:
+    """Index of the first sample after the last one on a non-flat effective road (0 if none)."""
+    table = result.timeseries
+    if "effective_height" not in table.columns:
+        return 0
+    height = table["effective_height"].to_numpy(dtype=float)
+    slope = table.get("effective_slope")
+    active = np.abs(height - height[-1]) > 1e-9
+    if slope is not None:
+        active |= np.abs(slope.to_numpy(dtype=float)) > 1e-9
+    indices = np.flatnonzero(active)
+    return int(indices[-1] + 1) if len(indices) else 0
+
+
+def response_names(kind: str, options: Mapping[str, object]) -> list[str]:
+    """The names a response kind produces with these options."""
+    if kind == "correlation":
+        return [f"{options.get('signal', 'contact_normal_force')}_correlation"]
+    signals = options.get("signals", ("Fx", "Fz"))
+    assert isinstance(signals, Sequence)
+    return [f"{signal}_{metric}" for signal in signals for metric in SPECTRUM_METRICS]

@@ -1,0 +1,665 @@
+"""Declarative studies: a TOML file -> a design of runs -> responses -> analysis -> report.
+
+A study file names the fidelity and tire(s), the control factors and their levels, the noise
+factors, the rig and the response (``docs/studies.md`` describes the format, with the bundled
+paper studies as examples). ``run_study`` builds the inner x outer design, runs every (inner row,
+outer row, speed) as ``model.with_parameters(...).run(rig)`` followed by the response function,
+through the resumable runner (serial, local processes or a Dask cluster), analyses the responses
+Taguchi's way and writes ``report.html``, ``figures/`` and ``tables/`` into the output folder,
+next to the run store (``runs/``) that makes a rerun skip every finished run.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import os
+import time
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib.resources import files
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+
+from tiremodels.doe.analysis import (
+    AnalysisError,
+    anova,
+    optimal_levels,
+    predict,
+    response_table,
+    sensitivity_matrix,
+    sn_ratios,
+)
+from tiremodels.doe.design import Design, Factor, NoiseFactor, make_design
+from tiremodels.doe.plots import main_effects_plot, sensitivity_heatmap
+from tiremodels.doe.responses import correlation_response, response_names, spectrum_responses
+from tiremodels.doe.runner import RunStore, Task, run_tasks
+from tiremodels.model import TireModel, registered_models
+from tiremodels.report import Report
+from tiremodels.rigs import RoadRun, RoadRunResult
+from tiremodels.road import Road, parse_road_spec
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "PaperFinding",
+    "StudyError",
+    "StudyResult",
+    "StudySpec",
+    "bundled_studies",
+    "load_study",
+    "run_study",
+]
+
+SNKind = Literal["larger", "smaller", "nominal", "nominal_i", "nominal_adjusted"]
+_SN_KINDS = ("larger", "smaller", "nominal", "nominal_i", "nominal_adjusted")
+
+
+class StudyError(ValueError):
+    """A study file that cannot be run; the message names the file, the key and the rule."""
+
+
+# ------------------------------------------------------------------------------ specification
+
+
+@dataclass(frozen=True)
+class PaperFinding:
+    """A published finding the report sets its own ranking beside.
+
+    Attributes
+    ----------
+    text : str
+        The finding as published.
+    responses : tuple of str
+        Response columns it concerns (``"<response>@<speed>"`` for multi-speed studies); empty:
+        every response.
+    top : tuple of str
+        Factors that should be the most sensitive (within the first ``len(top)`` ranks).
+    bottom : tuple of str
+        Factors that should be the least sensitive.
+    better : Mapping[str, int]
+        Factor -> the level (1-based) that should be optimal for the SN ratio.
+    """
+
+    text: str
+    responses: tuple[str, ...] = ()
+    top: tuple[str, ...] = ()
+    bottom: tuple[str, ...] = ()
+    better: Mapping[str, int] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A parsed, validated study file (see :func:`load_study`)."""
+
+    name: str
+    title: str
+    description: str
+    fidelity: str
+    integrator: str
+    array: str | None
+    sn: SNKind
+    sensitivity: Literal["means", "sn"]
+    factors: tuple[Factor, ...]
+    noise: tuple[NoiseFactor, ...]
+    speeds_kph: tuple[float, ...]
+    start: float
+    after: float
+    sample_rate: float
+    axle: Literal["fixed", "free"]
+    response: str
+    response_options: Mapping[str, Any]
+    findings: tuple[PaperFinding, ...]
+    source: str
+
+    def design(self) -> Design:
+        """The inner x outer design of this study."""
+        return make_design(self.factors, array=self.array, noise=self.noise)
+
+    @property
+    def response_names(self) -> list[str]:
+        """The response columns each run produces."""
+        return response_names(self.response, self.response_options)
+
+
+def _fail(source: str, key: str, rule: str) -> StudyError:
+    return StudyError(f"{source}: {key}: {rule}")
+
+
+def _get(table: Mapping[str, Any], key: str, source: str, kind: type | tuple[type, ...]) -> Any:
+    if key not in table:
+        raise _fail(source, key, "is required")
+    value = table[key]
+    if not isinstance(value, kind):
+        names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+        raise _fail(source, key, f"= {value!r} must be {names}")
+    return value
+
+
+def _resolve_tire(value: str, folder: Path) -> str:
+    from tiremodels.data import tire_file
+
+    candidate = (folder / value) if not os.path.isabs(value) else Path(value)
+    if candidate.suffix == ".tir" and candidate.is_file():
+        return str(candidate.resolve())
+    return str(tire_file(value))
+
+
+def load_study(path: str | os.PathLike[str]) -> StudySpec:
+    """Read and validate a study file (TOML); a bundled study may be named without a path.
+
+    Raises
+    ------
+    StudyError
+        For a missing or invalid key (the message names the file and the key).
+    """
+    file = Path(path)
+    if not file.is_file():
+        bundled = bundled_studies()
+        if str(path) in bundled:
+            file = bundled[str(path)]
+        else:
+            raise StudyError(
+                f"{path}: no such study file or bundled study (bundled: {', '.join(bundled)})"
+            )
+    source = str(file)
+    try:
+        data = tomllib.loads(file.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as error:
+        raise StudyError(f"{source}: not valid TOML: {error}") from error
+
+    study = _get(data, "study", source, dict)
+    fidelity = _get(study, "fidelity", f"{source} [study]", str)
+    models = registered_models()
+    if fidelity not in models:
+        raise _fail(source, "study.fidelity", f"= {fidelity!r} must be one of {sorted(models)}")
+    sn = study.get("sn", "larger")
+    if sn not in _SN_KINDS:
+        raise _fail(source, "study.sn", f"= {sn!r} must be one of {_SN_KINDS}")
+    sensitivity = study.get("sensitivity", "sn")
+    if sensitivity not in ("means", "sn"):
+        raise _fail(source, "study.sensitivity", f"= {sensitivity!r} must be 'means' or 'sn'")
+
+    factors = []
+    for index, entry in enumerate(_get(data, "factors", source, list)):
+        where = f"{source} factors[{index}]"
+        name = _get(entry, "name", where, str)
+        levels = _get(entry, "levels", where, list)
+        parameters = tuple(entry.get("parameters", (name,)))
+        try:
+            factors.append(
+                Factor(
+                    name=name,
+                    levels=tuple(tuple(v) if isinstance(v, list) else v for v in levels),
+                    parameters=parameters,
+                )
+            )
+        except ValueError as error:
+            raise StudyError(f"{where}: {error}") from error
+
+    folder = file.parent
+    noise = []
+    for name, values in data.get("noise", {}).items():
+        if not isinstance(values, list) or len(values) < 1:
+            raise _fail(source, f"noise.{name}", "must be a list of levels")
+        if name == "tire":
+            values = [_resolve_tire(str(v), folder) for v in values]
+        if name == "road":
+            for value in values:
+                try:
+                    parse_road_spec(str(value))
+                except ValueError as error:
+                    raise _fail(source, "noise.road", str(error)) from error
+        labels = tuple(Path(v).stem if name == "tire" else str(v) for v in values)
+        noise.append(NoiseFactor(name=name, levels=tuple(values), labels=labels))
+    names = {factor.name for factor in noise}
+    if not {"tire", "road", "load"} <= names:
+        raise _fail(source, "noise", "must give tire, road and load (lists of one or more)")
+
+    rig = _get(data, "rig", source, dict)
+    speeds = rig.get("speed_kph")
+    if isinstance(speeds, int | float):
+        speeds = [speeds]
+    if (
+        not isinstance(speeds, list)
+        or not speeds
+        or any(not isinstance(s, int | float) or s <= 0 for s in speeds)
+    ):
+        raise _fail(source, "rig.speed_kph", f"= {speeds!r} must be a positive number or list")
+    axle = rig.get("axle", "fixed")
+    if axle not in ("fixed", "free"):
+        raise _fail(source, "rig.axle", f"= {axle!r} must be 'fixed' or 'free'")
+
+    response = _get(data, "response", source, dict)
+    kind = _get(response, "kind", f"{source} [response]", str)
+    if kind not in ("correlation", "spectrum"):
+        raise _fail(source, "response.kind", f"= {kind!r} must be 'correlation' or 'spectrum'")
+    options = {k: v for k, v in response.items() if k != "kind"}
+
+    findings = tuple(
+        PaperFinding(
+            text=_get(entry, "text", f"{source} findings[{i}]", str),
+            responses=tuple(entry.get("responses", ())),
+            top=tuple(entry.get("top", ())),
+            bottom=tuple(entry.get("bottom", ())),
+            better=dict(entry.get("better", {})),
+        )
+        for i, entry in enumerate(data.get("findings", []))
+    )
+    known = {factor.name for factor in factors}
+    for finding in findings:
+        unknown = (set(finding.top) | set(finding.bottom) | set(finding.better)) - known
+        if unknown:
+            raise _fail(source, "findings", f"name unknown factors {sorted(unknown)}")
+
+    return StudySpec(
+        name=str(study.get("name", file.stem)),
+        title=str(study.get("title", file.stem)),
+        description=str(study.get("description", "")),
+        fidelity=fidelity,
+        integrator=str(study.get("integrator", "rk4")),
+        array=study.get("array"),
+        sn=sn,
+        sensitivity=sensitivity,
+        factors=tuple(factors),
+        noise=tuple(noise),
+        speeds_kph=tuple(float(s) for s in speeds),
+        start=float(rig.get("start", 0.6)),
+        after=float(rig.get("after", 0.5)),
+        sample_rate=float(rig.get("sample_rate", 1000.0)),
+        axle=axle,
+        response=kind,
+        response_options=options,
+        findings=findings,
+        source=source,
+    )
+
+
+def bundled_studies() -> dict[str, Path]:
+    """The studies shipped with the package, by name."""
+    folder = files("tiremodels").joinpath("studies")
+    return {
+        entry.name.removesuffix(".toml"): Path(str(entry))
+        for entry in sorted(folder.iterdir(), key=lambda e: e.name)
+        if entry.name.endswith(".toml")
+    }
+
+
+# ------------------------------------------------------------------------------ evaluation
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything one run needs (picklable: sent to worker processes and Dask workers)."""
+
+    fidelity: str
+    tire: str
+    integrator: str
+    settings: Mapping[str, float]
+    road: str
+    load: float
+    speed_kph: float
+    start: float
+    after: float
+    sample_rate: float
+    axle: str
+    response: str
+    response_options: Mapping[str, Any]
+
+
+@functools.lru_cache(maxsize=16)
+def _base_model(fidelity: str, tire: str, integrator: str) -> TireModel:
+    cls = registered_models()[fidelity]
+    from_tir = getattr(cls, "from_tir", None)
+    if from_tir is None:
+        raise StudyError(f"fidelity {fidelity!r} cannot be built from a .tir file yet")
+    if fidelity == "rigid-ring":
+        from tiremodels.rigidring import SolverOptions
+
+        solver = SolverOptions(integrator="rk4" if integrator == "rk4" else "cvodes")
+        return from_tir(tire, solver=solver)  # type: ignore[no-any-return]
+    return from_tir(tire)  # type: ignore[no-any-return]
+
+
+@functools.lru_cache(maxsize=32)
+def _road(spec: str) -> Road:
+    return parse_road_spec(spec)
+
+
+def _rig(job: Evaluation) -> RoadRun:
+    road = _road(job.road)
+    extent = getattr(road, "feature_extent", (job.start, job.start))
+    speed = job.speed_kph / 3.6
+    distance = max(extent[1] + job.after - job.start, 0.05)
+    return RoadRun(
+        road=road,
+        speed=speed,
+        load=job.load,
+        start=job.start,
+        distance=distance,
+        axle=job.axle,  # type: ignore[arg-type]
+        sample_rate=job.sample_rate,
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _reference(fidelity: str, tire: str, integrator: str, rig: RoadRun) -> RoadRunResult:
+    result = _base_model(fidelity, tire, integrator).run(rig)
+    assert isinstance(result, RoadRunResult)
+    return result
+
+
+def evaluate(job: Evaluation) -> dict[str, float]:
+    """Run one (inner row, outer row, speed): ``model.with_parameters(...).run(rig)`` + response."""
+    base = _base_model(job.fidelity, job.tire, job.integrator)
+    model = base.with_parameters(**job.settings)
+    rig = _rig(job)
+    result = model.run(rig)
+    assert isinstance(result, RoadRunResult)
+    if job.response == "correlation":
+        reference = _reference(job.fidelity, job.tire, job.integrator, rig)
+        signal = str(job.response_options.get("signal", "contact_normal_force"))
+        return correlation_response(result, reference, signal)
+    options = job.response_options
+    return spectrum_responses(
+        result,
+        signals=tuple(options.get("signals", ("Fx", "Fz"))),
+        f_min=float(options.get("f_min", 20.0)),
+        f_max=float(options.get("f_max", 200.0)),
+    )
+
+
+def study_tasks(spec: StudySpec, design: Design) -> list[Task]:
+    """One task per (run of the design, speed)."""
+    tasks = []
+    for run in design.runs():
+        for speed in spec.speeds_kph:
+            job = Evaluation(
+                fidelity=spec.fidelity,
+                tire=str(run.noise["tire"]),
+                integrator=spec.integrator,
+                settings=dict(run.settings),
+                road=str(run.noise["road"]),
+                load=float(run.noise["load"]),
+                speed_kph=speed,
+                start=spec.start,
+                after=spec.after,
+                sample_rate=spec.sample_rate,
+                axle=spec.axle,
+                response=spec.response,
+                response_options=dict(spec.response_options),
+            )
+            labels = {
+                "run": run.index + 1,
+                "inner_row": run.inner_row + 1,
+                "outer_row": run.outer_row + 1,
+                "speed_kph": speed,
+                "tire": Path(str(run.noise["tire"])).stem,
+                "road": str(run.noise["road"]).split(":")[0],
+                "load": float(run.noise["load"]),
+            }
+            # the row numbers keep keys unique when an array's unused columns repeat a row
+            key = f"{run.key[:24]}-r{run.inner_row + 1}c{run.outer_row + 1}-{speed:g}kph"
+            tasks.append(Task(key=key, payload=job, labels=labels))
+    return tasks
+
+
+# ------------------------------------------------------------------------------ analysis
+
+
+@dataclass
+class ResponseAnalysis:
+    """Taguchi analysis of one response (at one speed)."""
+
+    column: str
+    replicates: pd.DataFrame  # inner run x noise condition
+    means: pd.DataFrame  # response table of the run means
+    sn: pd.DataFrame  # response table of the SN ratios
+    anova: pd.DataFrame | None
+    pooled: tuple[str, ...]
+    optimal: dict[str, int]
+    prediction: dict[str, float] | None
+    note: str = ""
+
+
+@dataclass
+class StudyResult:
+    """What :func:`run_study` returns: the runs, the analyses and the report path."""
+
+    spec: StudySpec
+    runs: pd.DataFrame
+    analyses: dict[str, ResponseAnalysis]
+    sensitivity: pd.DataFrame
+    comparison: pd.DataFrame
+    report: Path
+    wall_time: float
+
+
+def _column_name(response: str, speed: float, speeds: Sequence[float]) -> str:
+    return response if len(speeds) == 1 else f"{response}@{speed:g}"
+
+
+def analyse(spec: StudySpec, design: Design, runs: pd.DataFrame) -> dict[str, ResponseAnalysis]:
+    """Response tables, ANOVA, optimal levels and prediction for every response (and speed)."""
+    factor_levels = design.inner.copy()
+    factor_levels.index = pd.RangeIndex(1, len(factor_levels) + 1)
+    ok = runs[runs["status"] == "ok"]
+    analyses: dict[str, ResponseAnalysis] = {}
+    for speed in spec.speeds_kph:
+        at_speed = ok[ok["speed_kph"] == speed]
+        for response in spec.response_names:
+            column = _column_name(response, speed, spec.speeds_kph)
+            replicates = at_speed.pivot_table(
+                index="inner_row", columns="outer_row", values=response, aggfunc="first"
+            ).reindex(index=factor_levels.index)
+            if replicates.isna().to_numpy().any():
+                missing = int(replicates.isna().to_numpy().sum())
+                logger.warning(
+                    "%s: %d runs missing or failed; analysed without them", column, missing
+                )
+            complete = replicates.dropna(axis=0, how="any")
+            levels = factor_levels.loc[complete.index]
+            means = complete.mean(axis=1)
+            analysis = ResponseAnalysis(column, replicates, pd.DataFrame(), pd.DataFrame(), None,
+                                        (), {}, None)  # fmt: skip
+            try:
+                sn = sn_ratios(complete, spec.sn)
+                analysis.means = response_table(levels, means)
+                analysis.sn = response_table(levels, sn)
+                result = anova(levels, sn, auto_pool=0.05)
+                analysis.anova = result.table
+                analysis.pooled = result.pooled
+                analysis.optimal = optimal_levels(analysis.sn, goal="max")
+                try:
+                    estimate = predict(levels, sn, analysis.optimal, anova_result=result)
+                    analysis.prediction = {
+                        "predicted_sn": estimate.mean,
+                        "ci_mean": estimate.ci_mean,
+                        "ci_confirmation": estimate.ci_confirmation,
+                        "n_eff": estimate.n_eff,
+                    }
+                except AnalysisError as error:
+                    analysis.note = f"no prediction: {error}"
+            except (AnalysisError, ValueError, np.linalg.LinAlgError) as error:
+                analysis.note = f"analysis not possible: {error}"
+                logger.warning("%s: %s", column, error)
+            analyses[column] = analysis
+    return analyses
+
+
+def _ranks(table: pd.DataFrame) -> pd.Series:
+    deltas = pd.Series(table.loc["Delta"], dtype=float)
+    return deltas.rank(ascending=False, method="min")
+
+
+def compare_with_paper(spec: StudySpec, analyses: Mapping[str, ResponseAnalysis]) -> pd.DataFrame:
+    """One row per published finding: what the paper says, what this study found, agreement."""
+    rows = []
+    usable = {k: a for k, a in analyses.items() if not a.means.empty}
+    for finding in spec.findings:
+        columns = [c for c in (finding.responses or tuple(usable)) if c in usable]
+        if not columns:
+            rows.append({"paper": finding.text, "this study": "no usable response",
+                         "agreement": "not evaluated"})  # fmt: skip
+            continue
+        checks: list[bool] = []
+        details = []
+        for column in columns:
+            analysis = usable[column]
+            table = analysis.sn if spec.sensitivity == "sn" else analysis.means
+            ranks = _ranks(table)
+            count = len(ranks)
+            notes = []
+            for factor in finding.top:
+                checks.append(bool(ranks[factor] <= len(finding.top)))
+                notes.append(f"{factor} rank {ranks[factor]:.0f}/{count}")
+            for factor in finding.bottom:
+                checks.append(bool(ranks[factor] >= count - len(finding.bottom) + 1))
+                notes.append(f"{factor} rank {ranks[factor]:.0f}/{count}")
+            for factor, level in finding.better.items():
+                best = analysis.optimal.get(factor, -1) + 1
+                checks.append(best == level)
+                notes.append(f"{factor} best at level {best} (paper: {level})")
+            leaders = ", ".join(str(f) for f in ranks.sort_values().index[:3])
+            details.append(f"{column}: {'; '.join(notes)} (most sensitive: {leaders})")
+        if not checks:
+            agreement = "not evaluated"
+        elif all(checks):
+            agreement = "agrees"
+        elif any(checks):
+            agreement = f"partly ({sum(checks)} of {len(checks)} checks)"
+        else:
+            agreement = "disagrees"
+        rows.append({"paper": finding.text, "this study": " | ".join(details),
+                     "agreement": agreement})  # fmt: skip
+    return pd.DataFrame(rows, columns=["paper", "this study", "agreement"])
+
+
+def _sensitivity(spec: StudySpec, analyses: Mapping[str, ResponseAnalysis]) -> pd.DataFrame:
+    tables = {
+        column: (analysis.sn if spec.sensitivity == "sn" else analysis.means)
+        for column, analysis in analyses.items()
+        if not analysis.means.empty
+    }
+    return sensitivity_matrix(tables) if tables else pd.DataFrame()
+
+
+# ------------------------------------------------------------------------------ report
+
+
+def _write_report(
+    spec: StudySpec,
+    design: Design,
+    runs: pd.DataFrame,
+    analyses: Mapping[str, ResponseAnalysis],
+    sensitivity: pd.DataFrame,
+    comparison: pd.DataFrame,
+    folder: Path,
+    wall_time: float,
+) -> Path:
+    failed = int((runs["status"] != "ok").sum())
+    report = Report(
+        spec.title,
+        summary=(
+            f"{spec.description} Design {design.array_name}: {len(design.inner)} inner runs x "
+            f"{len(design.outer)} noise conditions x {len(spec.speeds_kph)} speed(s) = "
+            f"{len(runs)} runs ({failed} failed), fidelity {spec.fidelity}, SN {spec.sn}, "
+            f"{wall_time:.1f} s wall time. Study file: {Path(spec.source).name}."
+        ),
+    )
+    report.add_section(
+        "Comparison with the paper",
+        "The published findings beside this study's ranking, stated plainly.",
+    )
+    report.add_table("paper_comparison", comparison)
+    if not sensitivity.empty:
+        report.add_section(
+            "Sensitivity index",
+            f"Delta of each factor over the sum of Deltas, per response ({spec.sensitivity}).",
+        )
+        report.add_figure("sensitivity", sensitivity_heatmap(sensitivity, title=spec.title),
+                          "Sensitivity index (each column sums to 1).")  # fmt: skip
+        report.add_table("sensitivity_index", sensitivity.reset_index())
+    report.add_section("Design", f"Inner array {design.array_name}; noise conditions (outer).")
+    inner = design.inner.copy()
+    for factor in design.factors:
+        inner[factor.name] = inner[factor.name] + 1
+    report.add_table("design_inner", inner.reset_index(drop=True).rename_axis("run").reset_index())
+    outer = design.outer.copy() + 1
+    report.add_table("design_outer", outer.reset_index(drop=True))
+    for column, analysis in analyses.items():
+        safe = column.replace("@", "_at_").replace(".", "_")
+        report.add_section(f"Response {column}", analysis.note)
+        if analysis.means.empty:
+            continue
+        report.add_figure(
+            f"main_effects_{safe}",
+            main_effects_plot(analysis.means, analysis.sn, title=column),
+            f"Main effects of {column}: means (top) and SN ratios ({spec.sn}, bottom).",
+        )
+        report.add_table(f"response_means_{safe}", analysis.means.reset_index(names="row"))
+        report.add_table(f"response_sn_{safe}", analysis.sn.reset_index(names="row"))
+        if analysis.anova is not None:
+            caption = "ANOVA of the SN ratios" + (
+                f" (pooled into error: {', '.join(analysis.pooled)})" if analysis.pooled else ""
+            )
+            report.add_table(f"anova_{safe}", analysis.anova.reset_index(names="source"), caption)
+        optimal = {factor: level + 1 for factor, level in analysis.optimal.items()}
+        summary = pd.DataFrame([{"factor": k, "optimal level": v} for k, v in optimal.items()])
+        if analysis.prediction is not None:
+            summary = pd.concat(
+                [
+                    summary,
+                    pd.DataFrame(
+                        [{"factor": k, "optimal level": v} for k, v in analysis.prediction.items()]
+                    ),
+                ],
+                ignore_index=True,
+            )
+        report.add_table(f"optimal_{safe}", summary,
+                         "Optimal levels (SN, 1-based) and the predicted SN with its 95 % "
+                         "half-widths (mean, one confirmation run).")  # fmt: skip
+    report.add_section("Runs", "Every run with its labels, status and responses.")
+    report.add_table("runs", runs)
+    return report.write_into(folder)
+
+
+# ------------------------------------------------------------------------------ entry point
+
+
+def run_study(
+    path: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    executor: Literal["serial", "processes", "dask"] = "serial",
+    workers: int = 2,
+    scheduler: str | None = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+) -> StudyResult:
+    """Run a study file (or a bundled study by name) and write its report into ``out``.
+
+    The run store ``out/runs/`` keeps every finished run: a rerun into the same folder computes
+    only what is missing.
+    """
+    spec = load_study(path)
+    design = spec.design()
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    store = RunStore(folder / "runs")
+    tasks = study_tasks(spec, design)
+    started = time.perf_counter()
+    runs = run_tasks(
+        tasks, evaluate, store, executor=executor, workers=workers, scheduler=scheduler,
+        retry_failed=retry_failed, progress=progress, description=spec.name,
+    )  # fmt: skip
+    wall_time = time.perf_counter() - started
+    analyses = analyse(spec, design, runs)
+    sensitivity = _sensitivity(spec, analyses)
+    comparison = compare_with_paper(spec, analyses)
+    page = _write_report(spec, design, runs, analyses, sensitivity, comparison, folder, wall_time)
+    return StudyResult(spec, runs, analyses, sensitivity, comparison, page, wall_time)
