@@ -25,7 +25,7 @@ def test_readme_python_block_runs(block: str, capsys: pytest.CaptureFixture[str]
 def test_readme_has_exactly_the_two_setup_commands() -> None:
     setup = [b.strip() for b in BASH_BLOCKS if "pip install" in b]
     assert len(setup) == 2
-    assert setup[0].endswith("tiremodels overview --out report")
+    assert setup[0].endswith("tiremodels study run rigid_ring_dynamics_l18 --out report")
     assert setup[1].endswith('pip install ".[test]" && pytest')
 
 

@@ -107,13 +107,20 @@ def sensitivity_heatmap(matrix: pd.DataFrame, title: str = "") -> Figure:
     values = matrix.to_numpy(dtype=float)
     n_rows, n_columns = values.shape
     figure = Figure(
-        figsize=(max(4.0, 0.9 * n_columns + 2.8), max(2.5, 0.42 * n_rows + 1.6)),
+        figsize=(max(4.0, 0.9 * n_columns + 2.8), max(2.5, 0.42 * n_rows + 2.6)),
         layout="constrained",
     )
     ax = figure.subplots()
     image = ax.imshow(values, vmin=0.0, vmax=1.0, cmap="viridis", aspect="auto")
     ax.set_xticks(np.arange(n_columns))
-    ax.set_xticklabels([_column_label(key) for key in matrix.columns], fontsize=8)
+    labels = [_column_label(key) for key in matrix.columns]
+    long_labels = max((len(label) for label in labels), default=0) > 10
+    ax.set_xticklabels(
+        labels,
+        fontsize=8,
+        rotation=40 if long_labels else 0,
+        ha="right" if long_labels else "center",
+    )
     ax.set_yticks(np.arange(n_rows))
     ax.set_yticklabels([str(factor) for factor in matrix.index], fontsize=8)
     ax.set_xlabel("response")
