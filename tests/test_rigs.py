@@ -161,3 +161,14 @@ def test_road_run_result_gives_spectra_of_its_columns() -> None:
 def test_results_refuse_tables_that_break_their_schema() -> None:
     with pytest.raises(ResultSchemaError, match="must be a pandas DataFrame"):
         ModalResult(rig=Modal(), model="m", modes=[1, 2])  # type: ignore[arg-type]
+
+
+def test_past_feature_starts_before_a_cleat_and_ends_past_it() -> None:
+    cleat = TrapezoidCleat(height=0.01, top_length=0.05, ramp_length=0.01, start=1.0)
+    rig = RoadRun.past_feature(cleat, 10.0, after=0.5, load=4000.0)
+    assert rig.start == pytest.approx(0.5)  # 0.5 m before by default
+    assert rig.start + rig.speed * rig.run_duration == pytest.approx(1.07 + 0.5)
+    long = RoadRun.past_feature(cleat, 10.0, after=0.5, min_duration=1.0, load=4000.0)
+    assert long.run_duration == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="ends the run before it starts"):
+        RoadRun.past_feature(cleat, 10.0, after=-2.0, load=4000.0)

@@ -97,28 +97,8 @@ def _road_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _resolve_tire(text: str) -> Path:
-    """A ``.tir`` path, or the designation of a bundled tire file ("205/60R15")."""
-    from tiremodels.data import tire_file
-
-    path = Path(text)
-    if path.is_file():
-        return path
-    try:
-        return tire_file(text)
-    except KeyError:
-        raise FileNotFoundError(
-            f"--tire {text!r} is neither a file nor a bundled tire ({_bundled_names()})"
-        ) from None
-
-
-def _bundled_names() -> str:
-    from tiremodels.data import available_tires
-
-    return ", ".join(available_tires())
-
-
 def _run_cleat(args: argparse.Namespace) -> int:
+    from tiremodels.data import resolve_tire
     from tiremodels.plots import plot_road_run, plot_road_run_spectra
     from tiremodels.report import atomic_folder
     from tiremodels.rigidring import RigidRingTire, SolverOptions
@@ -126,28 +106,18 @@ def _run_cleat(args: argparse.Namespace) -> int:
     from tiremodels.road import parse_road_spec
 
     road = parse_road_spec(args.cleat)
-    extent = getattr(road, "feature_extent", None)
-    if extent is None and args.distance is None:
-        raise ValueError(f"--cleat {args.cleat!r} has no extent: give --distance [m]")
     speed = args.speed_kph / 3.6
-    start = args.start if args.start is not None else (extent[0] - 0.5 if extent else 0.0)
-    if args.distance is not None:
-        distance = args.distance
-    else:  # past the cleat by --after, and at least 1 s of rolling for a useful spectrum
-        assert extent is not None
-        distance = max(extent[1] + args.after - start, speed * 1.0)
     model = RigidRingTire.from_tir(
-        _resolve_tire(args.tire), solver=SolverOptions(integrator=args.integrator)
+        resolve_tire(args.tire), solver=SolverOptions(integrator=args.integrator)
     )
-    rig = RoadRun(
-        road=road,
-        speed=speed,
-        load=args.load,
-        start=start,
-        distance=distance,
-        axle=args.axle,
-        sample_rate=args.sample_rate,
-    )
+    options = {"load": args.load, "axle": args.axle, "sample_rate": args.sample_rate}
+    if args.distance is not None:
+        start = args.start if args.start is not None else 0.0
+        rig = RoadRun(road=road, speed=speed, start=start, distance=args.distance, **options)
+    else:  # past the cleat by --after, and at least 1 s of rolling for a useful spectrum
+        rig = RoadRun.past_feature(
+            road, speed, after=args.after, start=args.start, min_duration=1.0, **options
+        )
     result = model.run(rig)
     assert isinstance(result, RoadRunResult)
     modes = model.run(Modal(load=args.load, speed=speed)).modes  # type: ignore[attr-defined]

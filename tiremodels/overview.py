@@ -199,16 +199,12 @@ def _rigid_ring_section(report: Report, tires: dict[str, TireProperties]) -> Non
 
 
 def _cleat_rig(speed_kph: float, load: float) -> RoadRun:
-    speed = speed_kph / 3.6
     quasi_static = speed_kph < 5.0
-    return RoadRun(
-        road=PAPER_CLEAT,
-        speed=speed,
-        load=load,
-        start=0.6,
-        distance=0.9 if quasi_static else max(1.6, speed * 0.5),
+    return RoadRun.past_feature(
+        PAPER_CLEAT, speed_kph / 3.6, start=0.6, after=0.43,
+        min_duration=0.0 if quasi_static else 0.5, load=load,
         sample_rate=200.0 if quasi_static else 2000.0,
-    )
+    )  # fmt: skip
 
 
 def build_overview(folder: Path) -> Path:

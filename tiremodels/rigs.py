@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 import pandas as pd
@@ -340,6 +340,53 @@ class RoadRun(Rig):
             self, "sample_rate", require_positive("sample_rate", self.sample_rate, "Hz")
         )
         object.__setattr__(self, "start", require_finite("start", self.start, "m"))
+
+    @classmethod
+    def past_feature(
+        cls,
+        road: Road,
+        speed: float,
+        *,
+        after: float = 1.0,
+        before: float = 0.5,
+        start: float | None = None,
+        min_duration: float = 0.0,
+        **options: Any,
+    ) -> RoadRun:
+        """A run that starts before a road feature (a cleat, a step) and ends past it.
+
+        Parameters
+        ----------
+        road : Road
+            A road with a ``feature_extent`` (x_begin, x_end) [m], such as the cleats of
+            :mod:`tiremodels.road`; other roads start at ``start`` (default 0) and roll ``after``.
+        speed : float
+            Forward speed [m/s].
+        after : float
+            Distance rolled past the end of the feature [m].
+        before : float
+            Distance from the start to the feature, when ``start`` is not given [m].
+        start : float, optional
+            Road position at t = 0 [m].
+        min_duration : float
+            Shortest run [s] (e.g. 1 s for a spectrum with 1 Hz resolution).
+        **options
+            ``load`` or ``axle_height``, ``axle``, ``sample_rate`` as for the constructor.
+        """
+        extent = getattr(road, "feature_extent", None)
+        if extent is None:
+            begin = start if start is not None else 0.0
+            end = begin
+        else:
+            begin = start if start is not None else float(extent[0]) - before
+            end = float(extent[1])
+        distance = max(end + after - begin, speed * min_duration)
+        if distance <= 0.0:
+            raise ValueError(
+                f"after = {after:g} m ends the run before it starts (start {begin:g} m, "
+                f"feature end {end:g} m)"
+            )
+        return cls(road=road, speed=speed, start=begin, distance=distance, **options)
 
     @property
     def run_duration(self) -> float:

@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
+from tiremodels.data import resolve_tire
 from tiremodels.doe.analysis import (
     AnalysisError,
     anova,
@@ -140,15 +141,6 @@ def _get(table: Mapping[str, Any], key: str, source: str, kind: type | tuple[typ
     return value
 
 
-def _resolve_tire(value: str, folder: Path) -> str:
-    from tiremodels.data import tire_file
-
-    candidate = (folder / value) if not os.path.isabs(value) else Path(value)
-    if candidate.suffix == ".tir" and candidate.is_file():
-        return str(candidate.resolve())
-    return str(tire_file(value))
-
-
 def load_study(path: str | os.PathLike[str]) -> StudySpec:
     """Read and validate a study file (TOML); a bundled study may be named without a path.
 
@@ -207,7 +199,10 @@ def load_study(path: str | os.PathLike[str]) -> StudySpec:
         if not isinstance(values, list) or len(values) < 1:
             raise _fail(source, f"noise.{name}", "must be a list of levels")
         if name == "tire":
-            values = [_resolve_tire(str(v), folder) for v in values]
+            try:
+                values = [str(resolve_tire(str(v), folder)) for v in values]
+            except FileNotFoundError as error:
+                raise _fail(source, "noise.tire", str(error)) from error
         if name == "road":
             for value in values:
                 try:
@@ -331,19 +326,10 @@ def _road(spec: str) -> Road:
 
 
 def _rig(job: Evaluation) -> RoadRun:
-    road = _road(job.road)
-    extent = getattr(road, "feature_extent", (job.start, job.start))
-    speed = job.speed_kph / 3.6
-    distance = max(extent[1] + job.after - job.start, 0.05)
-    return RoadRun(
-        road=road,
-        speed=speed,
-        load=job.load,
-        start=job.start,
-        distance=distance,
-        axle=job.axle,  # type: ignore[arg-type]
-        sample_rate=job.sample_rate,
-    )
+    return RoadRun.past_feature(
+        _road(job.road), job.speed_kph / 3.6, after=job.after, start=job.start,
+        load=job.load, axle=job.axle, sample_rate=job.sample_rate,
+    )  # fmt: skip
 
 
 @functools.lru_cache(maxsize=64)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-__all__ = ["available_tires", "tire_file"]
+__all__ = ["available_tires", "resolve_tire", "tire_file"]
 
 _TIRES = files(__name__).joinpath("tires")
 
@@ -41,3 +41,24 @@ def tire_file(name: str) -> Path:
             return path
     listed = ", ".join(available_tires())
     raise KeyError(f"no bundled tire file for {name!r}; bundled tires: {listed}")
+
+
+def resolve_tire(text: str, folder: Path | None = None) -> Path:
+    """A ``.tir`` path (relative to ``folder`` when given), or a bundled tire by designation.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``text`` is neither an existing file nor a bundled tire; the message lists these.
+    """
+    path = Path(text)
+    if folder is not None and not path.is_absolute():
+        path = folder / path
+    if path.is_file():
+        return path.resolve()
+    try:
+        return tire_file(text)
+    except KeyError:
+        raise FileNotFoundError(
+            f"tire {text!r} is neither a file nor a bundled tire ({', '.join(available_tires())})"
+        ) from None
