@@ -546,6 +546,7 @@ def _write_report(
     comparison: pd.DataFrame,
     folder: Path,
     wall_time: float,
+    reused: int,
 ) -> Path:
     failed = int((runs["status"] != "ok").sum())
     report = Report(
@@ -553,8 +554,9 @@ def _write_report(
         summary=(
             f"{spec.description} Design {design.array_name}: {len(design.inner)} inner runs x "
             f"{len(design.outer)} noise conditions x {len(spec.speeds_kph)} speed(s) = "
-            f"{len(runs)} runs ({failed} failed), fidelity {spec.fidelity}, SN {spec.sn}, "
-            f"{wall_time:.1f} s wall time. Study file: {Path(spec.source).name}."
+            f"{len(runs)} runs ({failed} failed), fidelity {spec.fidelity}, SN {spec.sn}; "
+            f"{len(runs) - reused} runs computed in {wall_time:.1f} s, {reused} reused from the "
+            f"run store. Study file: {Path(spec.source).name}."
         ),
     )
     report.add_section(
@@ -569,14 +571,19 @@ def _write_report(
         )
         report.add_figure("sensitivity", sensitivity_heatmap(sensitivity, title=spec.title),
                           "Sensitivity index (each column sums to 1).")  # fmt: skip
-        report.add_table("sensitivity_index", sensitivity.reset_index())
+        report.add_table("sensitivity_index", sensitivity.rename_axis("factor").reset_index())
     report.add_section("Design", f"Inner array {design.array_name}; noise conditions (outer).")
     inner = design.inner.copy()
     for factor in design.factors:
         inner[factor.name] = inner[factor.name] + 1
-    report.add_table("design_inner", inner.reset_index(drop=True).rename_axis("run").reset_index())
+    inner.index = pd.RangeIndex(1, len(inner) + 1, name="run")
+    report.add_table("design_inner", inner.reset_index())
     outer = design.outer.copy() + 1
-    report.add_table("design_outer", outer.reset_index(drop=True))
+    outer.index = pd.RangeIndex(1, len(outer) + 1, name="condition")
+    for noise in design.noise:  # show the noise levels by name, not by number
+        labels = noise.level_labels
+        outer[noise.name] = [labels[level - 1] for level in outer[noise.name]]
+    report.add_table("design_outer", outer.reset_index())
     for column, analysis in analyses.items():
         safe = column.replace("@", "_at_").replace(".", "_")
         report.add_section(f"Response {column}", analysis.note)
@@ -638,6 +645,7 @@ def run_study(
     folder.mkdir(parents=True, exist_ok=True)
     store = RunStore(folder / "runs")
     tasks = study_tasks(spec, design)
+    reused = len(store.done() & {task.key for task in tasks})
     started = time.perf_counter()
     runs = run_tasks(
         tasks, evaluate, store, executor=executor, workers=workers, scheduler=scheduler,
@@ -647,5 +655,7 @@ def run_study(
     analyses = analyse(spec, design, runs)
     sensitivity = _sensitivity(spec, analyses)
     comparison = compare_with_paper(spec, analyses)
-    page = _write_report(spec, design, runs, analyses, sensitivity, comparison, folder, wall_time)
+    page = _write_report(
+        spec, design, runs, analyses, sensitivity, comparison, folder, wall_time, reused
+    )
     return StudyResult(spec, runs, analyses, sensitivity, comparison, page, wall_time)

@@ -134,6 +134,7 @@ def sensitivity_heatmap(matrix: pd.DataFrame, title: str = "") -> Figure:
             ax.text(j, i, text, ha="center", va="center", fontsize=7, color=color)
     colorbar = figure.colorbar(image, ax=ax)
     colorbar.set_label("share of the response's total Delta", fontsize=8)
-    if title:
-        ax.set_title(title, fontsize=9)
+    if title:  # wrapped to the width of the figure (about 12 characters per inch at 9 pt)
+        width_inches = figure.get_size_inches()[0]
+        ax.set_title(textwrap.fill(title, max(20, int(12 * width_inches))), fontsize=9)
     return figure
