@@ -111,3 +111,38 @@ def test_the_cli_lists_and_runs_studies(tmp_path: Path, capsys: pytest.CaptureFi
     assert main(["-q", "study", "run", str(spec), "--out", str(tmp_path / "cli")]) == 0
     assert "paper: ELLIPS_SHIFT matters more" in capsys.readouterr().out
     assert (tmp_path / "cli" / "report.html").is_file()
+
+
+def test_a_killed_study_loses_no_finished_run_when_rerun(tmp_path: Path) -> None:
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "killed"
+    runs = out / "runs"
+    command = [sys.executable, "-m", "tiremodels.cli", "-q", "study", "run",
+               "rigid_ring_enveloping_l18", "--out", str(out)]  # fmt: skip
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            if runs.is_dir() and len(list(runs.glob("*.json"))) >= 20:
+                break
+            if process.poll() is not None:
+                pytest.fail("the study finished before it could be interrupted")
+            time.sleep(0.02)
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    before = {path.name: json.loads(path.read_text())["started"] for path in runs.glob("*.json")}
+    assert 20 <= len(before) < 144
+    assert not (out / "report.html").exists()
+    result = run_study("rigid_ring_enveloping_l18", out, progress=False)
+    assert len(result.runs) == 144 and (result.runs["status"] == "ok").all()
+    after = {path.name: json.loads(path.read_text())["started"] for path in runs.glob("*.json")}
+    assert {name: after[name] for name in before} == before  # nothing finished ran twice
+    assert len(after) == 144

@@ -643,7 +643,7 @@ def run_study(
     design = spec.design()
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    store = RunStore(folder / "runs")
+    store = RunStore(folder)  # records in OUT/runs/
     tasks = study_tasks(spec, design)
     reused = len(store.done() & {task.key for task in tasks})
     started = time.perf_counter()
