@@ -146,3 +146,12 @@ def test_a_killed_study_loses_no_finished_run_when_rerun(tmp_path: Path) -> None
     after = {path.name: json.loads(path.read_text())["started"] for path in runs.glob("*.json")}
     assert {name: after[name] for name in before} == before  # nothing finished ran twice
     assert len(after) == 144
+
+
+def test_a_study_on_two_local_processes_gives_the_serial_responses(tmp_path: Path) -> None:
+    spec = tmp_path / "small.toml"
+    spec.write_text(SMALL_STUDY)
+    serial = run_study(spec, tmp_path / "serial", progress=False)
+    parallel = run_study(spec, tmp_path / "pool", executor="processes", workers=2, progress=False)
+    column = "contact_normal_force_correlation"
+    pd.testing.assert_series_equal(serial.runs[column], parallel.runs[column])
