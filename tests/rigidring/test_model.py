@@ -288,3 +288,18 @@ def test_numpy_equations_under_scipy_agree_with_casadi_cvodes(tire: RigidRingTir
     fz = [float(ring_derivatives(x, prepared.inputs, road, NUMPY)[1]["Fz"]) for x in solution.y.T]
     reference = tire.run(rig).timeseries["Fz"].to_numpy()  # type: ignore[attr-defined]
     np.testing.assert_allclose(fz, reference, atol=0.5)  # N, on a 4000-6300 N signal
+
+
+def test_a_file_without_optional_mf_keys_takes_their_defaults() -> None:
+    from tiremodels.data import tire_file
+    from tiremodels.io.tir import parse_tir
+    from tiremodels.properties import TireProperties
+
+    lines = tire_file("205/60R15").read_text().splitlines()
+    dropped = ("LMY ", "PPX1", "PPX2", "PPX3", "PPX4", "QSY7", "Q_BVX")
+    text = "\n".join(line for line in lines if not line.startswith(dropped))
+    tire = RigidRingTire(TireProperties.from_tir(parse_tir(text, source="reduced.tir")))
+    assert tire.parameters["LMY"] == 1.0 and tire.parameters["PPX1"] == 0.0
+    assert tire.parameters["QSY7"] == 1.0 and tire.parameters["Q_BVX"] == 0.0
+    assert tire.with_parameters(PPX1=-0.3).parameters["PPX1"] == -0.3
+    assert tire.run(StaticLoad(loads=(4000.0,))).curve["Fz"].iloc[0] == pytest.approx(4000.0)

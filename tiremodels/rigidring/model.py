@@ -30,7 +30,7 @@ from scipy.optimize import brentq
 
 from tiremodels.data import tire_file
 from tiremodels.model import TireModel, check_parameter_values, register_model
-from tiremodels.properties import TireProperties
+from tiremodels.properties import MissingPropertyError, TireProperties
 from tiremodels.rigidring.backend import NUMPY
 from tiremodels.rigidring.contact_patch import contact_half_length, contact_half_width
 from tiremodels.rigidring.envelope import CamShape, EffectiveRoad, TandemCams
@@ -218,9 +218,7 @@ class RigidRingTire(TireModel):
         base = ring_parameters_from_properties(properties)
         merged = check_parameter_values(type(self).__name__, base, dict(parameters or {}))
         _check_plain_parameters(merged)
-        tir_values = {k: v for k, v in merged.items() if k not in PLAIN_PARAMETER_DEFAULTS}
-        changed = {k: v for k, v in tir_values.items() if properties.get(k) != v}
-        self.properties = properties.replace(**changed) if changed else properties
+        self.properties = _properties_with(properties, merged)
         self._values = MappingProxyType(merged)
         self.solver = solver if solver is not None else SolverOptions()
         ring_constants(merged)  # checks the stiffness mapping now rather than at the first run
@@ -846,6 +844,25 @@ class RigidRingTire(TireModel):
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _properties_with(properties: TireProperties, values: Mapping[str, float]) -> TireProperties:
+    """The property set carrying the model's .tir values, so that it can be written back.
+
+    A key the set cannot hold (an MF default such as LMY for a file without it, which the
+    model uses but the file's coefficient tables lack) stays in the model's parameters only.
+    """
+    changed = {
+        key: value
+        for key, value in values.items()
+        if key not in PLAIN_PARAMETER_DEFAULTS and properties.get(key) != value
+    }
+    for key, value in changed.items():
+        try:
+            properties = properties.replace(**{key: value})
+        except MissingPropertyError:
+            continue
+    return properties
 
 
 def _check_plain_parameters(values: Mapping[str, float]) -> None:
