@@ -569,8 +569,18 @@ def _write_report(
             "Sensitivity index",
             f"Delta of each factor over the sum of Deltas, per response ({spec.sensitivity}).",
         )
-        report.add_figure("sensitivity", sensitivity_heatmap(sensitivity, title=spec.title),
-                          "Sensitivity index (each column sums to 1).")  # fmt: skip
+        signals = spec.response_options.get("signals") if spec.response == "spectrum" else None
+        if signals:  # one matrix per force over metrics and speeds, as in the paper
+            for signal in signals:
+                columns = [c for c in sensitivity.columns if str(c).startswith(f"{signal}_")]
+                report.add_figure(
+                    f"sensitivity_{signal}",
+                    sensitivity_heatmap(sensitivity[columns], title=f"{signal}: {spec.title}"),
+                    f"Sensitivity index of the {signal} responses (each column sums to 1).",
+                )
+        else:
+            report.add_figure("sensitivity", sensitivity_heatmap(sensitivity, title=spec.title),
+                              "Sensitivity index (each column sums to 1).")  # fmt: skip
         report.add_table("sensitivity_index", sensitivity.rename_axis("factor").reset_index())
     report.add_section("Design", f"Inner array {design.array_name}; noise conditions (outer).")
     inner = design.inner.copy()
