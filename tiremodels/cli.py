@@ -163,9 +163,10 @@ def _study_run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     failed = int((result.runs["status"] != "ok").sum())
+    computed = len(result.runs) - result.reused
     print(
-        f"wrote {result.report} ({len(result.runs)} runs, {failed} failed, "
-        f"{result.wall_time:.1f} s)"
+        f"wrote {result.report}: {len(result.runs)} runs ({failed} failed); {computed} computed "
+        f"in {result.wall_time:.1f} s, {result.reused} reused from {Path(args.out) / 'runs'}"
     )
     for _, row in result.comparison.iterrows():
         print(f"  paper: {row['paper']} -> {row['agreement']}")

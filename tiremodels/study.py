@@ -16,6 +16,7 @@ import logging
 import os
 import time
 import tomllib
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib.resources import files
@@ -24,6 +25,7 @@ from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
+from statsmodels.tools.sm_exceptions import SingularMatrixWarning
 
 from tiremodels.data import resolve_tire
 from tiremodels.doe.analysis import (
@@ -423,6 +425,7 @@ class StudyResult:
     comparison: pd.DataFrame
     report: Path
     wall_time: float
+    reused: int = 0
 
 
 def _column_name(response: str, speed: float, speeds: Sequence[float]) -> str:
@@ -435,46 +438,63 @@ def analyse(spec: StudySpec, design: Design, runs: pd.DataFrame) -> dict[str, Re
     factor_levels.index = pd.RangeIndex(1, len(factor_levels) + 1)
     ok = runs[runs["status"] == "ok"]
     analyses: dict[str, ResponseAnalysis] = {}
-    for speed in spec.speeds_kph:
-        at_speed = ok[ok["speed_kph"] == speed]
-        for response in spec.response_names:
-            column = _column_name(response, speed, spec.speeds_kph)
-            replicates = at_speed.pivot_table(
-                index="inner_row", columns="outer_row", values=response, aggfunc="first"
-            ).reindex(index=factor_levels.index)
-            if replicates.isna().to_numpy().any():
-                missing = int(replicates.isna().to_numpy().sum())
-                logger.warning(
-                    "%s: %d runs missing or failed; analysed without them", column, missing
-                )
-            complete = replicates.dropna(axis=0, how="any")
-            levels = factor_levels.loc[complete.index]
-            means = complete.mean(axis=1)
-            analysis = ResponseAnalysis(column, replicates, pd.DataFrame(), pd.DataFrame(), None,
-                                        (), {}, None)  # fmt: skip
-            try:
-                sn = sn_ratios(complete, spec.sn)
-                analysis.means = response_table(levels, means)
-                analysis.sn = response_table(levels, sn)
-                result = anova(levels, sn, auto_pool=0.05)
-                analysis.anova = result.table
-                analysis.pooled = result.pooled
-                analysis.optimal = optimal_levels(analysis.sn, goal="max")
-                try:
-                    estimate = predict(levels, sn, analysis.optimal, anova_result=result)
-                    analysis.prediction = {
-                        "predicted_sn": estimate.mean,
-                        "ci_mean": estimate.ci_mean,
-                        "ci_confirmation": estimate.ci_confirmation,
-                        "n_eff": estimate.n_eff,
-                    }
-                except AnalysisError as error:
-                    analysis.note = f"no prediction: {error}"
-            except (AnalysisError, ValueError, np.linalg.LinAlgError) as error:
-                analysis.note = f"analysis not possible: {error}"
-                logger.warning("%s: %s", column, error)
-            analyses[column] = analysis
+    with warnings.catch_warnings():
+        # rows left out after failed runs make the design rank-deficient; the note says so
+        warnings.simplefilter("ignore", SingularMatrixWarning)
+        for speed in spec.speeds_kph:
+            _analyse_speed(spec, factor_levels, ok, speed, analyses)
     return analyses
+
+
+def _analyse_speed(
+    spec: StudySpec,
+    factor_levels: pd.DataFrame,
+    ok: pd.DataFrame,
+    speed: float,
+    analyses: dict[str, ResponseAnalysis],
+) -> None:
+    """Analyse every response at one speed into ``analyses``."""
+    at_speed = ok[ok["speed_kph"] == speed]
+    for response in spec.response_names:
+        column = _column_name(response, speed, spec.speeds_kph)
+        replicates = at_speed.pivot_table(
+            index="inner_row", columns="outer_row", values=response, aggfunc="first"
+        ).reindex(index=factor_levels.index)
+        missing = int(replicates.isna().to_numpy().sum())
+        complete = replicates.dropna(axis=0, how="any")
+        levels = factor_levels.loc[complete.index]
+        means = complete.mean(axis=1)
+        analysis = ResponseAnalysis(column, replicates, pd.DataFrame(), pd.DataFrame(), None,
+                                    (), {}, None)  # fmt: skip
+        if missing:
+            dropped = len(replicates) - len(complete)
+            analysis.note = (
+                f"{missing} runs failed; the {dropped} inner rows they belong to are left "
+                "out, so the array is no longer balanced for this response. "
+            )
+            logger.info("%s: %s", column, analysis.note)
+        try:
+            sn = sn_ratios(complete, spec.sn)
+            analysis.means = response_table(levels, means)
+            analysis.sn = response_table(levels, sn)
+            result = anova(levels, sn, auto_pool=0.05)
+            analysis.anova = result.table
+            analysis.pooled = result.pooled
+            analysis.optimal = optimal_levels(analysis.sn, goal="max")
+            try:
+                estimate = predict(levels, sn, analysis.optimal, anova_result=result)
+                analysis.prediction = {
+                    "predicted_sn": estimate.mean,
+                    "ci_mean": estimate.ci_mean,
+                    "ci_confirmation": estimate.ci_confirmation,
+                    "n_eff": estimate.n_eff,
+                }
+            except AnalysisError as error:
+                analysis.note += f"No prediction: {error}"
+        except (AnalysisError, ValueError, np.linalg.LinAlgError) as error:
+            analysis.note += f"Analysis not possible: {error}"
+            logger.warning("%s: %s", column, error)
+        analyses[column] = analysis
 
 
 def _ranks(table: pd.DataFrame) -> pd.Series:
@@ -668,4 +688,4 @@ def run_study(
     page = _write_report(
         spec, design, runs, analyses, sensitivity, comparison, folder, wall_time, reused
     )
-    return StudyResult(spec, runs, analyses, sensitivity, comparison, page, wall_time)
+    return StudyResult(spec, runs, analyses, sensitivity, comparison, page, wall_time, reused)

@@ -646,6 +646,7 @@ def run_tasks(
         outcomes = _run_dask(pending, function, workers, scheduler)
 
     failures = 0
+    first_failure = ""
     bar = tqdm(
         total=len(tasks),
         initial=skipped,
@@ -661,7 +662,8 @@ def run_tasks(
             if record.status == "failed":
                 failures += 1
                 first_line = (record.error or "").splitlines()[0]
-                logger.warning("%s: task %r failed: %s", description, task.key, first_line)
+                first_failure = first_failure or f"{task.key}: {first_line}"
+                logger.info("%s: task %r failed: %s", description, task.key, first_line)
                 bar.set_postfix(failed=failures)
             bar.update(1)
     finally:
@@ -671,6 +673,11 @@ def run_tasks(
             closer()  # shuts the executor down also when interrupted
     if pending:
         logger.info("%s: ran %d tasks, %d failed", description, len(pending), failures)
+    if failures:
+        logger.warning(
+            "%s: %d of %d tasks failed (their errors are in the store), first: %s",
+            description, failures, len(pending), first_failure,
+        )  # fmt: skip
     return records_frame(existing[task.key] for task in tasks)
 
 
