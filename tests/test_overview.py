@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import re
 from pathlib import Path
 
@@ -13,10 +14,12 @@ from tiremodels.overview import build_overview
 def test_overview_report_has_every_figure_and_table(tmp_path: Path) -> None:
     page = build_overview(tmp_path / "report")
     html = page.read_text(encoding="utf-8")
-    images = re.findall(r'<img src="([^"]+)"', html)
-    assert len(images) >= 6
+    images = re.findall(r'<img src="data:image/png;base64,([^"]+)"', html)
+    assert len(images) >= 6  # embedded, so the page works on its own
     for image in images:
-        assert (page.parent / image).read_bytes()[:4] == b"\x89PNG"
+        assert base64.b64decode(image)[:4] == b"\x89PNG"
+    for figure in re.findall(r'<a href="(figures/[^"]+)"', html):
+        assert (page.parent / figure).read_bytes()[:4] == b"\x89PNG"
     assert "http://" not in html and "https://" not in html  # works offline
     tires = pd.read_csv(page.parent / "tables" / "tires.csv")
     assert set(tires["tire"]) == {"205/55R16", "205/60R15", "265/45R21"}

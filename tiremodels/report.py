@@ -2,7 +2,7 @@
 
 Layout of a report folder::
 
-    report.html          the page (no external assets: works offline)
+    report.html          the page, figures embedded (no external assets: works offline, alone)
     figures/NAME.png     every figure
     tables/NAME.csv      every table, full precision
 
@@ -12,6 +12,7 @@ renamed into place, so an interrupted write never leaves a half-written report b
 
 from __future__ import annotations
 
+import base64
 import html
 import logging
 import os
@@ -127,7 +128,8 @@ class Report:
             _Block("table", name, caption, table=table.copy(), float_format=float_format)
         )
 
-    def _render(self) -> str:
+    def _render(self, images: dict[str, str] | None = None) -> str:
+        """The page; ``images`` maps figure names to data URIs (embedded) or is None (linked)."""
         parts = [
             "<!DOCTYPE html>",
             '<html lang="en"><head><meta charset="utf-8">',
@@ -145,10 +147,12 @@ class Report:
             elif block.kind == "text":
                 parts.append(f"<p>{html.escape(block.caption)}</p>")
             elif block.kind == "figure":
+                source = (images or {}).get(block.name, f"figures/{block.name}.png")
                 parts.append(
-                    f'<figure id="figure-{block.name}"><img src="figures/{block.name}.png" '
+                    f'<figure id="figure-{block.name}"><img src="{source}" '
                     f'alt="{html.escape(block.caption or block.name)}">'
-                    f"<figcaption>{html.escape(block.caption)}</figcaption></figure>"
+                    f"<figcaption>{html.escape(block.caption)} "
+                    f'<a href="figures/{block.name}.png">{block.name}.png</a></figcaption></figure>'
                 )
             else:
                 assert block.table is not None
@@ -213,11 +217,16 @@ class Report:
         return target / "report.html"
 
     def _write_parts(self, folder: Path) -> None:
+        """figures/*.png, tables/*.csv and report.html, the figures also embedded in the page."""
         (folder / "figures").mkdir()
         (folder / "tables").mkdir()
+        images: dict[str, str] = {}
         for block in self._blocks:
             if block.figure is not None:
-                block.figure.savefig(folder / "figures" / f"{block.name}.png", dpi=110)
+                path = folder / "figures" / f"{block.name}.png"
+                block.figure.savefig(path, dpi=110)
+                encoded = base64.b64encode(path.read_bytes()).decode("ascii")
+                images[block.name] = f"data:image/png;base64,{encoded}"
             if block.table is not None:
                 block.table.to_csv(folder / "tables" / f"{block.name}.csv", index=False)
-        (folder / "report.html").write_text(self._render(), encoding="utf-8")
+        (folder / "report.html").write_text(self._render(images), encoding="utf-8")
