@@ -1,0 +1,445 @@
+"""Specifications of the FE solvers: Newton, load stepping, eigenmodes, generalized-alpha."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from tiremodels.fe import solvers
+from tiremodels.fe.solvers import (
+    ConvergenceError,
+    GeneralizedAlpha,
+    eigenmodes,
+    gyroscopic_modes,
+    integrate,
+    load_stepping,
+    newton,
+)
+
+Vector = NDArray[np.float64]
+
+
+def convergence_orders(history: tuple[float, ...]) -> Vector:
+    """Estimated orders log(r_k+1 / r_k) / log(r_k / r_k-1) along a residual history."""
+    r = np.asarray(history)
+    return np.log(r[2:] / r[1:-1]) / np.log(r[1:-1] / r[:-2])
+
+
+# --------------------------------------------------------------------------------------------
+# systems
+# --------------------------------------------------------------------------------------------
+
+SPRING_STIFFNESS = np.array([[2.0, -1.0], [-1.0, 1.0]]) * 1e3  # N/m, two springs in series
+SPRING_CUBIC = 5e4  # N/m^3
+SPRING_LOAD = np.array([0.0, 300.0])  # N
+
+
+def cubic_springs(u: Vector) -> tuple[Vector, Vector]:
+    """Two masses on hardening springs: r = K u + c u^3 - F."""
+    residual = SPRING_STIFFNESS @ u + SPRING_CUBIC * u**3 - SPRING_LOAD
+    return residual, SPRING_STIFFNESS + np.diag(3.0 * SPRING_CUBIC * u**2)
+
+
+def hardening_bar(elements: int = 200) -> solvers.ResidualTangent:
+    """A clamped 1-D bar, N = EA (eps + 50 eps^3), tip load and distributed load; sparse."""
+    length, axial = 1.0, 1e5
+    h = length / elements
+    i = np.arange(elements)
+    rows = np.concatenate([i, i + 1, i, i + 1])
+    cols = np.concatenate([i, i + 1, i + 1, i])
+    load = np.full(elements + 1, 1e4 * h)
+    load[-1] += 2e4
+
+    def system(u: Vector) -> tuple[Vector, sp.csr_matrix]:
+        full = np.concatenate([[0.0], u])
+        strain = np.diff(full) / h
+        force = axial * (strain + 50.0 * strain**3)
+        stiffness = axial * (1.0 + 150.0 * strain**2) / h
+        internal = np.zeros(elements + 1)
+        internal[:-1] -= force
+        internal[1:] += force
+        values = np.concatenate([stiffness, stiffness, -stiffness, -stiffness])
+        tangent = sp.coo_matrix((values, (rows, cols)), shape=(elements + 1,) * 2).tocsr()
+        return (internal - load)[1:], tangent[1:, 1:]
+
+    return system
+
+
+ELASTICA_LINKS = 20
+
+
+def elastica(theta: Vector, load_factor: float, load: float = 30.0) -> tuple[Vector, sp.csc_matrix]:
+    """Cantilever of rigid links and rotational springs under a dead tip load (EI = L = 1).
+
+    theta are the absolute link rotations (rad, positive downwards); the load is P L^2 / EI.
+    The tangent ``K_spring + diag(P l sin theta)`` is positive definite for theta in
+    [0, pi/2]: no limit point on the loading path, the tip rotation tends to pi/2.
+    """
+    links = ELASTICA_LINKS
+    link = 1.0 / links
+    spring = 1.0 / link
+    force = load_factor * load
+    relative = np.diff(np.concatenate([[0.0], theta]))
+    residual = spring * relative
+    residual[:-1] -= spring * relative[1:]
+    residual -= force * link * np.cos(theta)
+    main = np.full(links, 2.0 * spring)
+    main[-1] = spring
+    off = np.full(links - 1, -spring)
+    tangent = sp.diags([main + force * link * np.sin(theta), off, off], [0, 1, -1], format="csc")
+    return residual, tangent
+
+
+# --------------------------------------------------------------------------------------------
+# newton
+# --------------------------------------------------------------------------------------------
+
+
+def test_newton_solves_cubic_springs_with_quadratic_convergence() -> None:
+    result = newton(cubic_springs, np.zeros(2))
+    residual, _ = cubic_springs(result.solution)
+    assert result.converged
+    assert np.max(np.abs(residual)) <= 1e-8 * 300.0
+    assert result.iterations == len(result.history) - 1
+    # last two estimated orders (measured 1.92, 1.99)
+    assert np.all(convergence_orders(result.history)[-2:] > 1.8)
+
+
+def test_newton_solves_sparse_nonlinear_bar_of_200_dofs_quadratically() -> None:
+    system = hardening_bar(200)
+    result = newton(system, np.zeros(200))
+    residual, _ = system(result.solution)
+    assert np.max(np.abs(residual)) <= 1e-8 * result.history[0]
+    assert result.iterations <= 8
+    assert np.all(convergence_orders(result.history)[-2:] > 1.8)  # measured 1.97, 2.00
+    # the tip force is the total load: the bar is in equilibrium as a whole
+    assert np.all(np.diff(result.solution) > 0)
+
+
+def test_newton_keeps_fixed_dofs_at_their_start_values() -> None:
+    start = np.array([0.0, 0.004])
+    result = newton(cubic_springs, start, fixed=[1])
+    assert result.solution[1] == 0.004
+    residual, _ = cubic_springs(result.solution)
+    assert abs(residual[0]) <= 1e-8 * 300.0  # the free equation balances
+    assert abs(residual[1]) > 1.0  # the fixed one carries the reaction
+
+
+def test_newton_raises_with_history_when_the_load_exceeds_the_limit_load() -> None:
+    # a spring whose force saturates at 1 N under a 2 N load has no equilibrium
+    def saturating(u: Vector) -> tuple[Vector, Vector]:
+        with np.errstate(over="ignore"):
+            return np.tanh(u) - 2.0, np.diag(1.0 / np.cosh(u) ** 2)
+
+    with pytest.raises(ConvergenceError) as caught:
+        newton(saturating, np.zeros(1), step=0.75)
+    error = caught.value
+    assert error.step == 0.75
+    assert error.iteration >= 1
+    assert len(error.history) >= 1
+    assert error.history[0] == pytest.approx(2.0)
+    assert "0.75" in str(error)
+    assert "2.000e+00" in str(error)
+
+
+def test_newton_raises_on_a_nan_residual() -> None:
+    def broken(u: Vector) -> tuple[Vector, Vector]:
+        return np.full(2, np.nan), np.eye(2)
+
+    with pytest.raises(ConvergenceError, match="non-finite"):
+        newton(broken, np.zeros(2))
+
+
+def test_newton_without_line_search_raises_when_a_step_gives_nan() -> None:
+    # log-type response: undefined (NaN) for u <= -1; the full first step lands there
+    def logarithmic(u: Vector) -> tuple[Vector, Vector]:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.log1p(u) + 3.0 * u + 5.0, np.diag(1.0 / (1.0 + u) + 3.0)
+
+    with pytest.raises(ConvergenceError, match="non-finite"):
+        newton(logarithmic, np.zeros(1), line_search=False)
+    assert newton(logarithmic, np.zeros(1)).converged  # backtracking recovers
+
+
+# --------------------------------------------------------------------------------------------
+# load stepping
+# --------------------------------------------------------------------------------------------
+
+
+def test_newton_alone_fails_on_the_strongly_bent_elastica() -> None:
+    with pytest.raises(ConvergenceError):
+        newton(lambda theta: elastica(theta, 1.0), np.zeros(ELASTICA_LINKS))
+
+
+def test_load_stepping_reaches_the_strongly_bent_elastica() -> None:
+    theta = load_stepping(elastica, np.zeros(ELASTICA_LINKS), steps=10)
+    residual, _ = elastica(theta, 1.0)
+    assert np.max(np.abs(residual)) < 1e-7
+    assert 1.5 < theta[-1] < math.pi / 2  # tip rotation close to the pi/2 limit
+    assert np.all(np.diff(theta) >= 0)  # the loading-path branch: no wound-up links
+    reference = load_stepping(elastica, np.zeros(ELASTICA_LINKS), steps=100)
+    assert np.max(np.abs(theta - reference)) < 1e-8
+
+
+def test_load_stepping_cuts_back_a_single_increment_that_fails(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    # steps=1 first tries the full load in one Newton solve (which fails, see above)
+    with caplog.at_level("INFO", logger="tiremodels.fe.solvers"):
+        theta = load_stepping(elastica, np.zeros(ELASTICA_LINKS), steps=1)
+    assert "increment -> 0.5" in caplog.text
+    residual, _ = elastica(theta, 1.0)
+    assert np.max(np.abs(residual)) < 1e-7
+
+
+def test_load_stepping_raises_below_min_step() -> None:
+    with pytest.raises(ConvergenceError, match="below min_step") as caught:
+        load_stepping(elastica, np.zeros(ELASTICA_LINKS), steps=1, min_step=0.6)
+    assert caught.value.step == 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# eigenmodes
+# --------------------------------------------------------------------------------------------
+
+
+def axial_bar(
+    elements: int, length: float = 2.0, modulus: float = 2.1e11, density: float = 7850.0
+) -> tuple[sp.csr_matrix, sp.csr_matrix, float]:
+    """Stiffness (N/m) and consistent mass (kg) of a linear-element bar, area 1e-4 m^2."""
+    area = 1e-4
+    h = length / elements
+    k_e = modulus * area / h * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    m_e = density * area * h / 6.0 * np.array([[2.0, 1.0], [1.0, 2.0]])
+    rows = (np.arange(elements)[:, None] + np.array([0, 0, 1, 1])).ravel()
+    cols = (np.arange(elements)[:, None] + np.array([0, 1, 0, 1])).ravel()
+    shape = (elements + 1, elements + 1)
+    stiffness = sp.coo_matrix((np.tile(k_e.ravel(), elements), (rows, cols)), shape).tocsr()
+    mass = sp.coo_matrix((np.tile(m_e.ravel(), elements), (rows, cols)), shape).tocsr()
+    return stiffness, mass, math.sqrt(modulus / density)
+
+
+def test_eigenmodes_of_fixed_fixed_bar_converge_to_n_pi_c_over_l() -> None:
+    stiffness, mass, wave_speed = axial_bar(200)
+    frequencies, modes = eigenmodes(stiffness, mass, 3, fixed=[0, 200])
+    exact = np.arange(1, 4) * wave_speed / (2.0 * 2.0)  # n pi c / L rad/s -> n c / 2L Hz
+    error = frequencies / exact - 1.0
+    assert np.all(np.abs(error) < 0.01)  # measured 1.0e-5, 4.1e-5, 9.3e-5
+    assert np.all(error > 0)  # consistent mass: upper bounds
+    coarse, _ = eigenmodes(*axial_bar(100)[:2], 3, fixed=[0, 100])
+    assert (coarse / exact - 1.0) / error == pytest.approx(4.0, rel=0.01)  # second order
+    assert np.allclose(modes[[0, -1]], 0.0)
+
+
+def test_eigenmodes_are_mass_normalised() -> None:
+    stiffness, mass, _ = axial_bar(200)
+    _, modes = eigenmodes(stiffness, mass, 3, fixed=[0, 200])
+    assert np.allclose(modes.T @ (mass @ modes), np.eye(3), atol=1e-10)
+
+
+def test_eigenmodes_dense_and_sparse_paths_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    stiffness, mass, _ = axial_bar(60)
+    dense_f, dense_modes = eigenmodes(stiffness, mass, 5, fixed=[0, 60])
+    monkeypatch.setattr(solvers, "DENSE_EIGEN_LIMIT", 10)
+    sparse_f, sparse_modes = eigenmodes(stiffness, mass, 5, fixed=[0, 60])
+    assert np.allclose(sparse_f, dense_f, rtol=1e-10)
+    assert np.allclose(sparse_modes, dense_modes, atol=1e-8 * np.abs(dense_modes).max())
+
+
+def test_eigenmodes_with_a_shift_return_the_modes_nearest_it() -> None:
+    stiffness, mass, wave_speed = axial_bar(200)
+    mode = wave_speed / 4.0  # n c / 2 L, Hz per mode number (L = 2 m)
+    shift = (2.0 * math.pi * 9.6 * mode) ** 2  # between modes 9 and 10, nearer 10
+    frequencies, _ = eigenmodes(stiffness, mass, 2, fixed=[0, 200], shift=shift)
+    assert np.allclose(frequencies / mode, [9.0, 10.0], rtol=3e-3)  # discretisation 1.0e-3
+
+
+# --------------------------------------------------------------------------------------------
+# gyroscopic modes
+# --------------------------------------------------------------------------------------------
+
+MASS, STIFFNESS, SPIN = 2.0, 800.0, 3.0  # kg, N/m, rad/s; omega_0 = 20 rad/s
+SKEW = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def test_gyroscopic_modes_split_into_omega0_plus_minus_spin() -> None:
+    # rotating frame of an isotropic oscillator: the centrifugal softening -m Omega^2 is part
+    # of K (as the ALE convective stiffness is); the whirl pair is then omega_0 -/+ Omega
+    omega0 = math.sqrt(STIFFNESS / MASS)
+    stiffness = (STIFFNESS - MASS * SPIN**2) * np.eye(2)
+    gyroscopic = 2.0 * MASS * SPIN * SKEW
+    frequencies, modes = gyroscopic_modes(stiffness, gyroscopic, MASS * np.eye(2), 2)
+    expected = np.array([omega0 - SPIN, omega0 + SPIN]) / (2.0 * math.pi)
+    assert np.allclose(frequencies, expected, rtol=1e-8, atol=0)
+    assert np.allclose(np.einsum("ij,ij->j", modes.conj(), MASS * modes).real, 1.0)
+    # circular whirl: the two components are a quarter period apart
+    assert np.allclose(np.abs(modes[0]), np.abs(modes[1]))
+
+
+def test_gyroscopic_modes_without_softening_follow_the_quadratic_roots() -> None:
+    # K = k I: lambda = i (+/- Omega +/- sqrt(omega_0^2 + Omega^2))
+    omega0 = math.sqrt(STIFFNESS / MASS)
+    frequencies, _ = gyroscopic_modes(
+        STIFFNESS * np.eye(2), 2.0 * MASS * SPIN * SKEW, MASS * np.eye(2), 2
+    )
+    root = math.hypot(omega0, SPIN)
+    expected = np.array([root - SPIN, root + SPIN]) / (2.0 * math.pi)
+    assert np.allclose(frequencies, expected, rtol=1e-8, atol=0)
+
+
+def test_gyroscopic_modes_sparse_shift_invert_finds_the_pairs_near_the_shift() -> None:
+    blocks = 300
+    omega0 = np.linspace(10.0, 100.0, blocks)
+    mass = sp.identity(2 * blocks, format="csr") * MASS
+    stiffness = sp.diags(np.repeat(MASS * (omega0**2 - SPIN**2), 2), format="csr")
+    gyroscopic = sp.kron(sp.identity(blocks), 2.0 * MASS * SPIN * SKEW, format="csr")
+    shift = 50.0  # rad/s
+    frequencies, modes = gyroscopic_modes(stiffness, gyroscopic, mass, 6, shift=shift)
+    every = np.concatenate([omega0 - SPIN, omega0 + SPIN])
+    expected = np.sort(every[np.argsort(np.abs(every - shift))[:6]]) / (2.0 * math.pi)
+    assert np.allclose(frequencies, expected, rtol=1e-8, atol=0)
+    assert modes.shape == (2 * blocks, 6)
+
+
+# --------------------------------------------------------------------------------------------
+# generalized-alpha
+# --------------------------------------------------------------------------------------------
+
+OMEGA = 2.0 * math.pi  # rad/s, 1 Hz linear oscillator (m = 1 kg)
+CUBIC = 50.0  # N/m^3
+
+
+def linear_spring(u: Vector) -> tuple[Vector, Vector]:
+    return OMEGA**2 * u, np.array([[OMEGA**2]])
+
+
+def cubic_spring(u: Vector) -> tuple[Vector, Vector]:
+    return OMEGA**2 * u + CUBIC * u**3, np.array([[OMEGA**2 + 3.0 * CUBIC * u[0] ** 2]])
+
+
+def no_load(size: int) -> Callable[[float], Vector]:
+    return lambda time: np.zeros(size)
+
+
+def oscillate(
+    internal: solvers.ResidualTangent, steps: int, duration: float, rho: float = 1.0
+) -> solvers.TimeHistory:
+    times = np.linspace(0.0, duration, steps + 1)
+    return integrate(
+        np.eye(1), None, internal, no_load(1), [1.0], [0.0], times, scheme=GeneralizedAlpha(rho)
+    )
+
+
+def test_generalized_alpha_parameters_follow_chung_hulbert() -> None:
+    assert GeneralizedAlpha(1.0).parameters() == pytest.approx((0.5, 0.5, 0.25, 0.5))
+    alpha_m, alpha_f, beta, gamma = GeneralizedAlpha(0.5).parameters()
+    assert (alpha_m, alpha_f) == pytest.approx((0.0, 1.0 / 3.0))
+    assert gamma == pytest.approx(0.5 - alpha_m + alpha_f)
+    assert beta == pytest.approx(0.25 * (1.0 - alpha_m + alpha_f) ** 2)
+    with pytest.raises(ValueError, match=r"spectral_radius = 1\.5"):
+        GeneralizedAlpha(1.5)
+
+
+def test_generalized_alpha_conserves_energy_of_undamped_linear_oscillator() -> None:
+    history = oscillate(linear_spring, 1000, 20.0)
+    u, v = history.displacement[:, 0], history.velocity[:, 0]
+    energy = 0.5 * v**2 + 0.5 * OMEGA**2 * u**2
+    assert np.max(np.abs(energy / energy[0] - 1.0)) < 1e-6  # measured 3e-15
+
+
+def test_generalized_alpha_energy_of_cubic_oscillator_is_bounded_without_drift() -> None:
+    # measured: max |E/E0 - 1| = 2.79e-3 over 1000 steps (50 steps per linear period,
+    # c u0^2 / k = 1.27) and the same 2.79e-3 over 5000; / 4 per halved step (O(h^2))
+    def energy_error(steps: int, duration: float) -> Vector:
+        history = oscillate(cubic_spring, steps, duration)
+        u, v = history.displacement[:, 0], history.velocity[:, 0]
+        energy = 0.5 * v**2 + 0.5 * OMEGA**2 * u**2 + 0.25 * CUBIC * u**4
+        return np.abs(energy / energy[0] - 1.0)
+
+    short = energy_error(1000, 20.0)
+    assert short.max() < 3e-3
+    long = energy_error(5000, 100.0)
+    assert long[4000:].max() < 1.01 * short.max()  # no secular drift
+    assert short.max() / energy_error(2000, 20.0).max() == pytest.approx(4.0, rel=0.05)
+
+
+@pytest.mark.parametrize("rho", [1.0, 0.5, 0.0])
+def test_generalized_alpha_is_second_order_accurate(rho: float) -> None:
+    errors = []
+    for steps in (40, 80, 160):
+        history = oscillate(linear_spring, steps, 1.0, rho)
+        exact_u, exact_v = math.cos(OMEGA), -OMEGA * math.sin(OMEGA)
+        u, v = history.displacement[-1, 0], history.velocity[-1, 0]
+        errors.append(abs(u - exact_u) + abs(v - exact_v) / OMEGA)
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.allclose(ratios, 4.0, rtol=0.05)  # measured 4.01-4.09
+
+
+def test_generalized_alpha_nonlinear_error_is_second_order() -> None:
+    reference = oscillate(cubic_spring, 4000, 1.0).displacement[-1, 0]
+    errors = [
+        abs(oscillate(cubic_spring, n, 1.0).displacement[-1, 0] - reference) for n in (50, 100)
+    ]
+    assert errors[0] / errors[1] == pytest.approx(4.0, rel=0.1)
+
+
+def modal_amplitudes(history: solvers.TimeHistory, shapes: Vector, omegas: Vector) -> Vector:
+    q = history.displacement @ shapes
+    rate = history.velocity @ shapes
+    return np.sqrt(q**2 + (rate / omegas) ** 2)
+
+
+@pytest.mark.parametrize(("rho", "stiff_kept"), [(0.5, False), (1.0, True)])
+def test_generalized_alpha_damps_the_stiff_mode_and_keeps_the_soft_one(
+    rho: float, stiff_kept: bool
+) -> None:
+    omegas = 2.0 * math.pi * np.array([1.0, 1000.0])  # rad/s; h omega_stiff = 63
+    angle = 0.3
+    shapes = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+    stiffness = shapes @ np.diag(omegas**2) @ shapes.T  # coupled in physical coordinates
+    u0 = shapes @ np.array([1.0, 1e-3])
+    history = integrate(
+        np.eye(2), None, lambda u: (stiffness @ u, stiffness), no_load(2), u0, np.zeros(2),
+        np.linspace(0.0, 2.0, 201), scheme=GeneralizedAlpha(rho),
+    )  # fmt: skip
+    amplitude = modal_amplitudes(history, shapes, omegas)
+    relative = amplitude[-1] / amplitude[0]
+    assert abs(relative[0] - 1.0) < 0.01  # measured 5.7e-5 (rho 0.5), 0 (rho 1)
+    if stiff_kept:
+        assert relative[1] == pytest.approx(1.0, abs=1e-9)
+    else:
+        assert relative[1] < 1e-6  # measured 4.6e-15
+
+
+def test_generalized_alpha_gyroscopic_term_does_no_work() -> None:
+    stiffness = (STIFFNESS - MASS * SPIN**2) * np.eye(2)
+    history = integrate(
+        MASS * np.eye(2), None, lambda u: (stiffness @ u, stiffness), no_load(2),
+        [0.01, 0.0], [0.0, 0.2], np.linspace(0.0, 5.0, 1001),
+        gyroscopic=2.0 * MASS * SPIN * SKEW,
+    )  # fmt: skip
+    u, v = history.displacement, history.velocity
+    energy = 0.5 * MASS * (v**2).sum(axis=1) + 0.5 * np.einsum("ti,ij,tj->t", u, stiffness, u)
+    assert np.max(np.abs(energy / energy[0] - 1.0)) < 1e-10
+
+
+def test_integrate_sparse_bar_keeps_fixed_ends_and_follows_its_first_mode() -> None:
+    stiffness, mass, _ = axial_bar(40)
+    frequencies, modes = eigenmodes(stiffness, mass, 1, fixed=[0, 40])
+    period = 1.0 / frequencies[0]
+    times = np.linspace(0.0, period, 401)
+    history = integrate(
+        mass, sp.csr_matrix((41, 41)), lambda u: (stiffness @ u, stiffness), no_load(41),
+        1e-4 * modes[:, 0], np.zeros(41), times, fixed=[0, 40],
+    )  # fmt: skip
+    assert np.all(history.displacement[:, [0, 40]] == 0.0)
+    # after one period of the discrete first mode the bar is back (O(h^2) period error)
+    assert np.allclose(
+        history.displacement[-1], 1e-4 * modes[:, 0], atol=1e-4 * 2e-3 * np.abs(modes).max()
+    )
+    assert np.all(history.iterations[1:] == 1)  # linear: one Newton iteration per step

@@ -1,0 +1,851 @@
+"""Solvers of the FE core: Newton, load stepping, eigenmodes and generalized-alpha time stepping.
+
+Every solver is generic over callbacks: a system is a function of the unknowns that returns the
+residual and its tangent (sparse or dense), so the solvers know nothing about meshes, elements or
+materials. The full and the hyper-reduced model call the same solvers.
+
+Units follow the callbacks (SI inside the project): residuals in N, displacements in m, matrices
+in N/m (stiffness), kg (mass), N s/m (damping, gyroscopic), time in s, frequencies returned in Hz.
+
+The algorithms as implemented are written out in ``docs/theory/fe_solvers.md``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, TypeAlias, cast
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
+from numpy.typing import ArrayLike, NDArray
+from tqdm import tqdm
+
+__all__ = [
+    "ConvergenceError",
+    "GeneralizedAlpha",
+    "LoadSystem",
+    "Matrix",
+    "NewtonResult",
+    "ResidualTangent",
+    "TimeHistory",
+    "eigenmodes",
+    "gyroscopic_modes",
+    "integrate",
+    "load_stepping",
+    "newton",
+]
+
+logger = logging.getLogger(__name__)
+
+#: A system matrix: dense NumPy array or any SciPy sparse matrix / array.
+Matrix: TypeAlias = NDArray[np.float64] | scipy.sparse.spmatrix | scipy.sparse.sparray
+
+#: ``r, K = system(u)``: residual (n,) and tangent dr/du (n, n) at the unknowns ``u`` (n,).
+ResidualTangent: TypeAlias = Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], Matrix]]
+
+#: ``r, K = system(u, load_factor)``: residual and tangent at ``u`` under the load factor in [0, 1].
+LoadSystem: TypeAlias = Callable[[NDArray[np.float64], float], tuple[NDArray[np.float64], Matrix]]
+
+#: Armijo sufficient-decrease constant of the line search on phi = ||r||^2 / 2.
+ARMIJO = 1e-4
+#: Most step reductions one line search tries before it reports "no decrease".
+MAX_BACKTRACKS = 12
+#: Systems with at most this many free dofs are solved by dense eigen-solvers.
+DENSE_EIGEN_LIMIT = 120
+#: A load step that converged within this many Newton iterations is "easy": the increment grows.
+EASY_ITERATIONS = 4
+#: Factor an easy load step grows the increment by (capped at the initial increment 1 / steps).
+GROWTH = 1.5
+
+
+class ConvergenceError(RuntimeError):
+    """A nonlinear solve failed: non-finite residual, no decrease, singular tangent, too many steps.
+
+    Attributes
+    ----------
+    step : float or None
+        The load factor (-) or the time (s) of the failing solve, when the caller named one.
+    iteration : int
+        The Newton iteration that failed (0: the start point).
+    history : tuple of float
+        Residual norms ``||r||_inf`` of the accepted iterates, the start point first.
+    """
+
+    def __init__(
+        self,
+        reason: str,
+        *,
+        step: float | None = None,
+        iteration: int = 0,
+        history: tuple[float, ...] = (),
+    ) -> None:
+        where = "" if step is None else f" at step {step:.6g}"
+        trail = ", ".join(f"{value:.3e}" for value in history)
+        super().__init__(
+            f"Newton failed{where}, iteration {iteration}: {reason}; residual history [{trail}]"
+        )
+        self.reason = reason
+        self.step = step
+        self.iteration = iteration
+        self.history = history
+
+
+@dataclass(frozen=True)
+class NewtonResult:
+    """Outcome of :func:`newton`.
+
+    Attributes
+    ----------
+    solution : ndarray, shape (n,)
+        The unknowns at convergence (units of the system, m for displacements).
+    iterations : int
+        Newton iterations taken (0 when the start point already satisfied the tolerance).
+    history : tuple of float
+        ``||r||_inf`` on the free dofs at the start point and after every iteration (N).
+    converged : bool
+        Always True for a returned result (failures raise :class:`ConvergenceError`).
+    """
+
+    solution: NDArray[np.float64]
+    iterations: int
+    history: tuple[float, ...]
+    converged: bool = True
+
+
+# --------------------------------------------------------------------------------------------
+# linear algebra helpers
+# --------------------------------------------------------------------------------------------
+
+
+def _free_dofs(size: int, fixed: ArrayLike | None) -> NDArray[np.intp]:
+    """Indices of the dofs that are not in ``fixed`` (sorted)."""
+    if fixed is None:
+        return np.arange(size, dtype=np.intp)
+    constrained = np.unique(np.asarray(fixed, dtype=np.intp).ravel())
+    if constrained.size and (constrained[0] < 0 or constrained[-1] >= size):
+        raise ValueError(f"fixed = {constrained.tolist()} must index dofs in [0, {size - 1}]")
+    return np.setdiff1d(np.arange(size, dtype=np.intp), constrained)
+
+
+def _shape(matrix: Matrix) -> tuple[int, ...]:
+    return tuple(int(extent) for extent in cast(Any, matrix).shape)
+
+
+def _restrict(matrix: Matrix, free: NDArray[np.intp], size: int) -> Matrix:
+    """The rows and columns ``free`` of ``matrix`` (CSC when sparse)."""
+    if scipy.sparse.issparse(matrix):
+        sparse = scipy.sparse.csr_matrix(cast(Any, matrix))
+        if free.size == size:
+            return sparse.tocsc()
+        return sparse[free][:, free].tocsc()
+    dense = np.asarray(matrix, dtype=np.float64)
+    if free.size == size:
+        return dense
+    return dense[np.ix_(free, free)]
+
+
+def _solve(matrix: Matrix, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Solve ``matrix x = rhs`` directly; ``ArithmeticError`` when singular or non-finite."""
+    try:
+        if scipy.sparse.issparse(matrix):
+            lu = scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(cast(Any, matrix)))
+            solution = np.asarray(lu.solve(rhs), dtype=float)
+        else:
+            solution = np.asarray(np.linalg.solve(np.asarray(matrix), rhs), dtype=float)
+    except (RuntimeError, np.linalg.LinAlgError) as error:
+        raise ArithmeticError(f"singular tangent ({error})") from error
+    if not np.all(np.isfinite(solution)):
+        raise ArithmeticError("the linear solve gave a non-finite correction")
+    return solution
+
+
+def _to_dense(matrix: Matrix) -> NDArray[np.float64]:
+    if scipy.sparse.issparse(matrix):
+        return np.asarray(scipy.sparse.csr_matrix(cast(Any, matrix)).toarray(), dtype=np.float64)
+    return np.asarray(matrix, dtype=np.float64)
+
+
+def _matvec(matrix: Matrix, vector: NDArray[Any]) -> NDArray[Any]:
+    """``matrix @ vector`` for a vector (n,) or a block of vectors (n, k)."""
+    product = np.asarray(cast(Any, matrix) @ vector)
+    return product.ravel() if vector.ndim == 1 else product
+
+
+def _combine(terms: list[tuple[float, Matrix]]) -> Matrix:
+    """``sum(c * A)`` over the terms; sparse when every matrix is sparse, dense otherwise."""
+    if all(scipy.sparse.issparse(matrix) for _, matrix in terms):
+        total: Any = terms[0][0] * scipy.sparse.csr_matrix(cast(Any, terms[0][1]))
+        for coefficient, matrix in terms[1:]:
+            total = total + coefficient * scipy.sparse.csr_matrix(cast(Any, matrix))
+        return cast(Matrix, total)
+    dense = np.zeros(_shape(terms[0][1]))
+    for coefficient, matrix in terms:
+        dense += coefficient * _to_dense(matrix)
+    return dense
+
+
+def _norm(vector: NDArray[np.float64]) -> float:
+    return float(np.max(np.abs(vector))) if vector.size else 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# Newton
+# --------------------------------------------------------------------------------------------
+
+
+def newton(
+    system: ResidualTangent,
+    start: ArrayLike,
+    *,
+    tolerance: float = 1e-8,
+    max_iterations: int = 30,
+    line_search: bool = True,
+    fixed: ArrayLike | None = None,
+    step: float | None = None,
+) -> NewtonResult:
+    """Solve ``r(u) = 0`` by Newton's method with a backtracking line search.
+
+    Converged when ``||r||_inf <= tolerance * max(||r0||_inf, 1)`` on the free dofs (``r0``: the
+    residual at ``start``), or when the correction ``||du||_inf <= tolerance * max(||u||_inf, 1)``
+    while the residual is within ``sqrt(tolerance) * max(||r0||_inf, 1)`` (stagnation at
+    round-off). See ``docs/theory/fe_solvers.md`` section 1.
+
+    Parameters
+    ----------
+    system : callable
+        ``r, K = system(u)``: residual (n,) in N and tangent ``dr/du`` (n, n) in N/m, sparse or
+        dense, at the unknowns ``u`` (n,) in m.
+    start : array_like, shape (n,)
+        Initial guess (m); its values at the ``fixed`` dofs are kept.
+    tolerance : float, optional
+        Relative tolerance (-) of the residual and correction tests.
+    max_iterations : int, optional
+        Most Newton iterations.
+    line_search : bool, optional
+        Backtrack (Armijo on ``||r||^2``, safeguarded quadratic interpolation) when a full step
+        does not decrease the residual enough; without it the full step is always taken.
+    fixed : array_like of int, optional
+        Constrained dof indices: their rows and columns are eliminated and their values stay at
+        ``start``. The residual at these dofs (the reaction) is ignored.
+    step : float, optional
+        Load factor (-) or time (s) the solve belongs to; only named in errors and logs.
+
+    Returns
+    -------
+    NewtonResult
+        Solution, iterations, residual history.
+
+    Raises
+    ------
+    ConvergenceError
+        Non-finite residual at the start, singular tangent, a line search without decrease
+        (or a non-finite residual without line search), or ``max_iterations`` reached.
+    """
+    if not tolerance > 0:
+        raise ValueError(f"tolerance = {tolerance} must be > 0")
+    if max_iterations < 1:
+        raise ValueError(f"max_iterations = {max_iterations} must be >= 1")
+    u = np.array(start, dtype=float).ravel()
+    free = _free_dofs(u.size, fixed)
+
+    residual, tangent = system(u.copy())
+    residual_free = np.asarray(residual, dtype=float).ravel()[free]
+    norm = _norm(residual_free)
+    history = [norm]
+    if not math.isfinite(norm):
+        raise ConvergenceError("non-finite residual at the start point", step=step, history=(norm,))
+    scale = max(norm, 1.0)
+    if norm <= tolerance * scale:
+        return NewtonResult(u, 0, tuple(history))
+
+    for iteration in range(1, max_iterations + 1):
+        try:
+            correction = -_solve(_restrict(tangent, free, u.size), residual_free)
+        except ArithmeticError as error:
+            raise ConvergenceError(
+                str(error), step=step, iteration=iteration, history=tuple(history)
+            ) from error
+
+        phi = 0.5 * float(residual_free @ residual_free)
+        alpha = 1.0
+        for backtrack in range(MAX_BACKTRACKS + 1):
+            trial = u.copy()
+            trial[free] += alpha * correction
+            trial_residual, trial_tangent = system(trial.copy())
+            trial_free = np.asarray(trial_residual, dtype=float).ravel()[free]
+            trial_phi = 0.5 * float(trial_free @ trial_free)
+            finite = math.isfinite(trial_phi)
+            if not line_search:
+                if not finite:
+                    raise ConvergenceError(
+                        "non-finite residual", step=step, iteration=iteration,
+                        history=(*history, math.nan),
+                    )  # fmt: skip
+                break
+            # Exact Newton direction: d phi / d alpha at 0 is -2 phi.
+            if finite and trial_phi <= (1.0 - 2.0 * ARMIJO * alpha) * phi:
+                break
+            if backtrack == MAX_BACKTRACKS:
+                raise ConvergenceError(
+                    "line search found no decrease", step=step, iteration=iteration,
+                    history=tuple(history),
+                )  # fmt: skip
+            if finite:
+                # minimiser of the quadratic through phi(0), phi'(0) = -2 phi, phi(alpha)
+                curvature = trial_phi - phi + 2.0 * phi * alpha
+                candidate = phi * alpha**2 / curvature if curvature > 0 else 0.5 * alpha
+                alpha = min(max(candidate, 0.1 * alpha), 0.5 * alpha)
+            else:
+                alpha *= 0.5
+
+        u, residual_free, tangent = trial, trial_free, trial_tangent
+        norm = _norm(residual_free)
+        history.append(norm)
+        step_size = alpha * _norm(correction)
+        logger.debug(
+            "newton%s: iteration %d, |r| = %.3e, |du| = %.3e, alpha = %.3g",
+            "" if step is None else f" (step {step:.6g})", iteration, norm, step_size, alpha,
+        )  # fmt: skip
+        if norm <= tolerance * scale or (
+            step_size <= tolerance * max(_norm(u), 1.0) and norm <= math.sqrt(tolerance) * scale
+        ):
+            return NewtonResult(u, iteration, tuple(history))
+
+    raise ConvergenceError(
+        f"no convergence in {max_iterations} iterations",
+        step=step, iteration=max_iterations, history=tuple(history),
+    )  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# load stepping
+# --------------------------------------------------------------------------------------------
+
+
+def load_stepping(
+    system: LoadSystem,
+    start: ArrayLike,
+    *,
+    steps: int = 10,
+    min_step: float = 1e-4,
+    fixed: ArrayLike | None = None,
+    tolerance: float = 1e-8,
+    max_iterations: int = 30,
+    line_search: bool = True,
+    progress: bool = False,
+) -> NDArray[np.float64]:
+    """Ramp a load factor from 0 to 1, solving with :func:`newton` at each increment.
+
+    The increment starts at ``1 / steps``; a failed solve halves it and retries from the last
+    converged state (cutback); a solve that needed at most ``EASY_ITERATIONS`` iterations grows
+    it by ``GROWTH``, never beyond ``1 / steps``. See ``docs/theory/fe_solvers.md`` section 2.
+
+    Parameters
+    ----------
+    system : callable
+        ``r, K = system(u, load_factor)``: residual (N) and tangent (N/m) at ``u`` (m) under
+        ``load_factor`` in [0, 1] (-).
+    start : array_like, shape (n,)
+        Solution (or guess) at load factor 0 (m); its values at ``fixed`` dofs are kept.
+    steps : int, optional
+        Number of equal increments when nothing fails; the largest increment is ``1 / steps``.
+    min_step : float, optional
+        Smallest increment (-) a cutback may reach before giving up.
+    fixed : array_like of int, optional
+        Constrained dof indices (see :func:`newton`).
+    tolerance, max_iterations, line_search : optional
+        Passed to :func:`newton`.
+    progress : bool, optional
+        Show a tqdm bar of the load factor.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The solution at load factor 1 (m).
+
+    Raises
+    ------
+    ConvergenceError
+        When the increment would fall below ``min_step``; names the last converged load factor
+        and chains the last Newton failure.
+    """
+    if steps < 1:
+        raise ValueError(f"steps = {steps} must be >= 1")
+    if not 0 < min_step <= 1.0 / steps:
+        raise ValueError(f"min_step = {min_step} must be in (0, 1/steps = {1.0 / steps:.6g}]")
+    u = np.array(start, dtype=float).ravel()
+    largest = 1.0 / steps
+    increment = largest
+    load = 0.0
+    solves = cutbacks = 0
+    bar = tqdm(total=1.0, desc="load stepping", unit="load", disable=None if progress else True)
+    try:
+        while load < 1.0:
+            target = min(load + increment, 1.0)
+            if 1.0 - target < 0.5 * min_step:
+                target = 1.0  # do not leave a sliver below min_step for the last increment
+            try:
+                result = newton(
+                    _at_load(system, target),
+                    u,
+                    tolerance=tolerance,
+                    max_iterations=max_iterations,
+                    line_search=line_search,
+                    fixed=fixed,
+                    step=target,
+                )
+            except ConvergenceError as error:
+                increment = 0.5 * (target - load)
+                cutbacks += 1
+                logger.info(
+                    "load stepping: no convergence at load factor %.6g (%s); increment -> %.3g",
+                    target, error.reason, increment,
+                )  # fmt: skip
+                if increment < min_step:
+                    raise ConvergenceError(
+                        f"load increment {increment:.3g} below min_step {min_step:.3g} "
+                        f"after the last converged load factor {load:.6g} ({error.reason})",
+                        step=load, iteration=error.iteration, history=error.history,
+                    ) from error  # fmt: skip
+                continue
+            solves += 1
+            bar.update(target - load)
+            load = target
+            u = result.solution
+            if result.iterations <= EASY_ITERATIONS:
+                increment = min(GROWTH * increment, largest)
+    finally:
+        bar.close()
+    logger.info("load stepping: %d increments, %d cutbacks", solves, cutbacks)
+    return u
+
+
+def _at_load(system: LoadSystem, load: float) -> ResidualTangent:
+    """``system`` with the load factor bound to ``load``."""
+
+    def at_load(u: NDArray[np.float64]) -> tuple[NDArray[np.float64], Matrix]:
+        return system(u, load)
+
+    return at_load
+
+
+# --------------------------------------------------------------------------------------------
+# eigenmodes
+# --------------------------------------------------------------------------------------------
+
+
+def _expand(modes: NDArray, free: NDArray[np.intp], size: int) -> NDArray:
+    full = np.zeros((size, modes.shape[1]), dtype=modes.dtype)
+    full[free] = modes
+    return full
+
+
+def _nearest(values: NDArray, target: complex, count: int) -> NDArray[np.intp]:
+    """Indices of the ``count`` entries of ``values`` closest to ``target`` (stable order)."""
+    return np.argsort(np.abs(values - target), kind="stable")[:count]
+
+
+def _sign_convention(vectors: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Signs that make the first component within half of each column's largest positive.
+
+    Not the largest component itself: symmetric structures have mirror-equal extremes, and
+    round-off would pick either.
+    """
+    magnitude = np.abs(vectors)
+    leading = np.argmax(magnitude >= 0.5 * magnitude.max(axis=0), axis=0)
+    signs = np.sign(vectors[leading, np.arange(vectors.shape[1])])
+    return np.where(signs == 0, 1.0, signs)
+
+
+def eigenmodes(
+    stiffness: Matrix,
+    mass: Matrix,
+    count: int,
+    *,
+    shift: float = 0.0,
+    fixed: ArrayLike | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Natural frequencies and mass-normalised modes of ``K phi = omega^2 M phi``.
+
+    Sparse systems use ``scipy.sparse.linalg.eigsh`` in shift-invert mode (``sigma = shift``);
+    systems with at most ``DENSE_EIGEN_LIMIT`` free dofs (or asking for nearly all modes) use
+    ``scipy.linalg.eigh``. Both return the ``count`` eigenvalues nearest ``shift``, sorted
+    ascending. See ``docs/theory/fe_solvers.md`` section 3.
+
+    Parameters
+    ----------
+    stiffness : sparse or dense matrix, shape (n, n)
+        Symmetric stiffness (N/m). Singular (free-free) stiffness needs a nonzero ``shift``
+        on the sparse path, e.g. a small negative one.
+    mass : sparse or dense matrix, shape (n, n)
+        Symmetric positive definite mass (kg) on the free dofs.
+    count : int
+        Number of modes.
+    shift : float, optional
+        Shift ``sigma`` in eigenvalue units, ``omega^2`` in (rad/s)^2: the modes nearest it.
+    fixed : array_like of int, optional
+        Constrained dofs: eliminated; the modes are zero there.
+
+    Returns
+    -------
+    frequencies : ndarray, shape (count,)
+        ``sqrt(omega^2) / 2 pi`` in Hz, ascending (negative eigenvalues, i.e. unstable modes,
+        are reported as 0 Hz with a logged warning).
+    modes : ndarray, shape (n, count)
+        Mode shapes with ``phi^T M phi = I``; the largest component of each is positive.
+    """
+    size = _shape(stiffness)[0]
+    free = _free_dofs(size, fixed)
+    if not 1 <= count <= free.size:
+        raise ValueError(f"count = {count} must be in [1, {free.size}] (free dofs)")
+    k_free = _restrict(stiffness, free, size)
+    m_free = _restrict(mass, free, size)
+    dense = free.size <= DENSE_EIGEN_LIMIT or count >= free.size - 1
+    if dense:
+        values, vectors = scipy.linalg.eigh(_to_dense(k_free), _to_dense(m_free))
+        chosen = _nearest(values, shift, count)
+        values, vectors = values[chosen], vectors[:, chosen]
+    else:
+        values, vectors = scipy.sparse.linalg.eigsh(
+            scipy.sparse.csc_matrix(k_free), k=count, M=scipy.sparse.csc_matrix(m_free),
+            sigma=shift, which="LM",
+        )  # fmt: skip
+    order = np.argsort(values, kind="stable")
+    values = np.asarray(values[order], dtype=float)
+    vectors = np.asarray(vectors[:, order], dtype=float)
+
+    modal_mass = np.sum(vectors * _matvec(m_free, vectors), axis=0)
+    vectors = vectors / np.sqrt(modal_mass)
+    vectors = vectors * _sign_convention(vectors)
+
+    negative = values < -1e-9 * max(float(np.max(np.abs(values))), 1e-300)
+    if np.any(negative):
+        logger.warning("eigenmodes: %d negative eigenvalues (unstable)", int(negative.sum()))
+    frequencies = np.sqrt(np.clip(values, 0.0, None)) / (2.0 * math.pi)
+    logger.debug("eigenmodes (%s): %s Hz", "dense" if dense else "eigsh", frequencies)
+    return frequencies, _expand(vectors, free, size)
+
+
+def gyroscopic_modes(
+    stiffness: Matrix,
+    gyroscopic: Matrix,
+    mass: Matrix,
+    count: int,
+    *,
+    shift: float = 0.0,
+    fixed: ArrayLike | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.complex128]]:
+    """Natural frequencies of the rotating system ``(lambda^2 M + lambda G + K) x = 0``.
+
+    First-order linearisation ``A z = lambda B z`` with ``z = (x, lambda x)``,
+    ``A = [[0, I], [-K, -G]]``, ``B = diag(I, M)``; eigenvalues nearest ``i shift`` by
+    shift-invert of ``A - sigma B`` (complex sparse LU and ``scipy.sparse.linalg.eigs``), or by
+    ``scipy.linalg.eig`` for small systems. Each whirl pair ``lambda, conj(lambda)`` is reported
+    once, as the frequency ``|Im lambda| / 2 pi``. See ``docs/theory/fe_solvers.md`` section 4.
+
+    Parameters
+    ----------
+    stiffness : sparse or dense matrix, shape (n, n)
+        Stiffness including the convective softening and any prestress (N/m).
+    gyroscopic : sparse or dense matrix, shape (n, n)
+        Skew-symmetric gyroscopic matrix ``G`` (N s/m), e.g. ``2 m Omega [[0, -1], [1, 0]]``.
+    mass : sparse or dense matrix, shape (n, n)
+        Symmetric positive definite mass (kg).
+    count : int
+        Number of natural frequencies.
+    shift : float, optional
+        Angular frequency ``omega`` (rad/s) near which the frequencies are wanted
+        (``sigma = i omega``).
+    fixed : array_like of int, optional
+        Constrained dofs: eliminated; the modes are zero there.
+
+    Returns
+    -------
+    frequencies : ndarray, shape (count,)
+        Positive natural frequencies ``|Im lambda| / 2 pi`` in Hz, ascending: for a spinning
+        isotropic body the backward and forward whirl, ``(omega_0 -/+ Omega) / 2 pi``.
+    modes : ndarray of complex, shape (n, count)
+        Displacement part ``x`` of each eigenvector, normalised to ``x^H M x = 1``.
+    """
+    size = _shape(stiffness)[0]
+    free = _free_dofs(size, fixed)
+    n = free.size
+    if not 1 <= count <= n:
+        raise ValueError(f"count = {count} must be in [1, {n}] (free dofs)")
+    k_free: Any = scipy.sparse.csc_matrix(cast(Any, _restrict(stiffness, free, size)))
+    g_free: Any = scipy.sparse.csc_matrix(cast(Any, _restrict(gyroscopic, free, size)))
+    m_free: Any = scipy.sparse.csc_matrix(cast(Any, _restrict(mass, free, size)))
+    identity: Any = scipy.sparse.identity(n, format="csc")
+    a: Any = scipy.sparse.bmat([[None, identity], [-k_free, -g_free]], format="csc")
+    b: Any = scipy.sparse.bmat([[identity, None], [None, m_free]], format="csc")
+    sigma = 1j * shift
+    # Both members of every conjugate pair may sit near sigma (sigma = 0): ask for twice as many.
+    wanted = min(2 * count + 2, 2 * n)
+    dense = n <= DENSE_EIGEN_LIMIT or wanted >= 2 * n - 1
+    if dense:
+        values, vectors = scipy.linalg.eig(a.toarray(), b.toarray())
+    else:
+        lu = scipy.sparse.linalg.splu((a - sigma * b).astype(complex).tocsc())
+        operator = scipy.sparse.linalg.LinearOperator(
+            (2 * n, 2 * n), matvec=lambda z: lu.solve(np.asarray(b @ z, dtype=complex)),
+            dtype=complex,
+        )  # fmt: skip
+        mu, vectors = scipy.sparse.linalg.eigs(operator, k=wanted, which="LM")
+        values = sigma + 1.0 / mu
+    values = np.asarray(values, dtype=complex)
+    finite = np.isfinite(values)
+    values, vectors = values[finite], vectors[:, finite]
+    # one member per conjugate pair: the one with Im >= 0 (real eigenvalues: frequency 0)
+    tolerance = 1e-9 * max(float(np.max(np.abs(values))), 1.0)
+    upper = values.imag >= -tolerance
+    values, vectors = values[upper], vectors[:, upper]
+    if values.size < count:
+        raise ConvergenceError(
+            f"gyroscopic_modes found {values.size} of {count} frequencies near {shift} rad/s"
+        )
+    chosen = _nearest(values, sigma, count)
+    values, vectors = values[chosen], vectors[:n, chosen]
+    frequencies = np.abs(values.imag) / (2.0 * math.pi)
+    order = np.argsort(frequencies, kind="stable")
+    frequencies, vectors = frequencies[order], np.asarray(vectors[:, order], dtype=complex)
+    modal_mass = np.real(np.sum(vectors.conj() * _matvec(m_free, vectors), axis=0))
+    vectors = vectors / np.sqrt(modal_mass)
+    logger.debug("gyroscopic_modes (%s): %s Hz", "dense" if dense else "eigs", frequencies)
+    return np.asarray(frequencies, dtype=float), _expand(vectors, free, size)
+
+
+# --------------------------------------------------------------------------------------------
+# generalized-alpha time integration
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GeneralizedAlpha:
+    """Generalized-alpha time integration parameters (Chung & Hulbert 1993).
+
+    Attributes
+    ----------
+    spectral_radius : float
+        High-frequency spectral radius ``rho_inf`` in [0, 1] (-): 1 gives no numerical
+        dissipation (energy-conserving for linear undamped systems), 0 annihilates the highest
+        frequencies in one step.
+    """
+
+    spectral_radius: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.spectral_radius <= 1.0:
+            raise ValueError(f"spectral_radius = {self.spectral_radius} must be in [0, 1]")
+
+    def parameters(self) -> tuple[float, float, float, float]:
+        """Return ``(alpha_m, alpha_f, beta, gamma)`` (-) for second order and ``rho_inf``.
+
+        ``alpha_m = (2 rho - 1) / (rho + 1)``, ``alpha_f = rho / (rho + 1)``,
+        ``gamma = 1/2 - alpha_m + alpha_f``, ``beta = (1 - alpha_m + alpha_f)^2 / 4``.
+        """
+        rho = self.spectral_radius
+        alpha_m = (2.0 * rho - 1.0) / (rho + 1.0)
+        alpha_f = rho / (rho + 1.0)
+        gamma = 0.5 - alpha_m + alpha_f
+        beta = 0.25 * (1.0 - alpha_m + alpha_f) ** 2
+        return alpha_m, alpha_f, beta, gamma
+
+
+@dataclass(frozen=True)
+class TimeHistory:
+    """Result of :func:`integrate`, one row per output time.
+
+    Attributes
+    ----------
+    times : ndarray, shape (n_t,)
+        Time (s).
+    displacement, velocity, acceleration : ndarray, shape (n_t, n)
+        Unknowns (m), their rates (m/s) and accelerations (m/s^2).
+    iterations : ndarray of int, shape (n_t,)
+        Newton iterations of each step (0 for the initial state).
+    """
+
+    times: NDArray[np.float64]
+    displacement: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    acceleration: NDArray[np.float64]
+    iterations: NDArray[np.int64] = field(repr=False)
+
+
+@dataclass(frozen=True)
+class _Balance:
+    """Residual ``M a + (C + G) v + f_int(u) - f_ext(t)`` (N) and the tangent of ``f_int``."""
+
+    mass: Matrix
+    viscous: Matrix | None
+    internal: ResidualTangent
+    external: Callable[[float], NDArray[np.float64]]
+
+    def __call__(
+        self,
+        u: NDArray[np.float64],
+        v: NDArray[np.float64],
+        a: NDArray[np.float64],
+        time: float,
+    ) -> tuple[NDArray[np.float64], Matrix]:
+        force, tangent = self.internal(u)
+        residual = _matvec(self.mass, a) + np.asarray(force, dtype=np.float64).ravel()
+        residual -= np.asarray(self.external(time), dtype=np.float64).ravel()
+        if self.viscous is not None:
+            residual += _matvec(self.viscous, v)
+        return residual, tangent
+
+
+@dataclass(frozen=True)
+class _AlphaStep:
+    """One generalized-alpha step as a Newton system in the new acceleration ``a_{n+1}``."""
+
+    balance: _Balance
+    scheme: GeneralizedAlpha
+    h: float
+    time_f: float
+    u_pred: NDArray[np.float64]
+    v_pred: NDArray[np.float64]
+    u_old: NDArray[np.float64]
+    v_old: NDArray[np.float64]
+    a_old: NDArray[np.float64]
+
+    def __call__(self, a_new: NDArray[np.float64]) -> tuple[NDArray[np.float64], Matrix]:
+        alpha_m, alpha_f, beta, gamma = self.scheme.parameters()
+        h = self.h
+        u_new = self.u_pred + beta * h * h * a_new
+        v_new = self.v_pred + gamma * h * a_new
+        u_f = (1.0 - alpha_f) * u_new + alpha_f * self.u_old
+        v_f = (1.0 - alpha_f) * v_new + alpha_f * self.v_old
+        a_m = (1.0 - alpha_m) * a_new + alpha_m * self.a_old
+        residual, tangent = self.balance(u_f, v_f, a_m, self.time_f)
+        # d residual / d a_new
+        terms = [(1.0 - alpha_m, self.balance.mass), ((1.0 - alpha_f) * beta * h * h, tangent)]
+        if self.balance.viscous is not None:
+            terms.append(((1.0 - alpha_f) * gamma * h, self.balance.viscous))
+        return residual, _combine(terms)
+
+
+def integrate(
+    mass: Matrix,
+    damping: Matrix | None,
+    internal: ResidualTangent,
+    external: Callable[[float], NDArray[np.float64]],
+    u0: ArrayLike,
+    v0: ArrayLike,
+    times: ArrayLike,
+    *,
+    scheme: GeneralizedAlpha | None = None,
+    fixed: ArrayLike | None = None,
+    tolerance: float = 1e-8,
+    max_iterations: int = 30,
+    progress: bool = False,
+    gyroscopic: Matrix | None = None,
+) -> TimeHistory:
+    """Integrate ``M a + (C + G) v + f_int(u) = f_ext(t)`` by the generalized-alpha method.
+
+    Each step solves, for the new acceleration ``a_{n+1}`` with :func:`newton`, the
+    alpha-weighted balance ``M a_{n+1-alpha_m} + (C + G) v_{n+1-alpha_f} + f_int(u_{n+1-alpha_f})
+    = f_ext(t_{n+1-alpha_f})`` with Newmark updates of ``u`` and ``v``. The initial acceleration
+    comes from the equation at ``times[0]``. See ``docs/theory/fe_solvers.md`` section 5.
+
+    Parameters
+    ----------
+    mass : sparse or dense matrix, shape (n, n)
+        Mass (kg), positive definite on the free dofs.
+    damping : sparse or dense matrix, shape (n, n), or None
+        Viscous damping ``C`` (N s/m); None for none.
+    internal : callable
+        ``f, K = internal(u)``: internal force (N) and its tangent (N/m) at ``u`` (m).
+    external : callable
+        ``f_ext(t)``: external force (N), shape (n,), at time ``t`` (s).
+    u0, v0 : array_like, shape (n,)
+        Initial displacement (m) and velocity (m/s).
+    times : array_like, shape (n_t,)
+        Strictly increasing output times (s); each interval is one step.
+    scheme : GeneralizedAlpha, optional
+        Parameters; default ``GeneralizedAlpha()`` (``rho_inf = 1``).
+    fixed : array_like of int, optional
+        Dofs with zero acceleration: they keep ``u0 + v0 t`` (held when ``v0`` is 0 there).
+    tolerance, max_iterations : optional
+        Passed to :func:`newton` for every step.
+    progress : bool, optional
+        Show a tqdm bar over the steps.
+    gyroscopic : sparse or dense matrix, shape (n, n), optional
+        Skew-symmetric gyroscopic matrix ``G`` (N s/m) of a rotating (ALE) body.
+
+    Returns
+    -------
+    TimeHistory
+        Displacement, velocity, acceleration at every time, and the Newton iterations.
+
+    Raises
+    ------
+    ConvergenceError
+        When a step fails; ``step`` is the time (s) the step ends at.
+    """
+    scheme = GeneralizedAlpha() if scheme is None else scheme
+    _, alpha_f, beta, gamma = scheme.parameters()
+    t = np.asarray(times, dtype=float).ravel()
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError("times must hold at least two strictly increasing values (s)")
+    u = np.array(u0, dtype=float).ravel()
+    v = np.array(v0, dtype=float).ravel()
+    size = u.size
+    if v.size != size or _shape(mass) != (size, size):
+        raise ValueError(
+            f"u0, v0 and mass must agree in size, got {size}, {v.size}, {_shape(mass)}"
+        )
+    free = _free_dofs(size, fixed)
+
+    present = [(1.0, matrix) for matrix in (damping, gyroscopic) if matrix is not None]
+    viscous = _combine(present) if present else None
+
+    balance = _Balance(mass, viscous, internal, external)
+
+    # initial acceleration: M a0 = f_ext(t0) - (C + G) v0 - f_int(u0) on the free dofs
+    a = np.zeros(size)
+    residual0, _ = balance(u, v, a, float(t[0]))
+    try:
+        a[free] = -_solve(_restrict(mass, free, size), residual0[free])
+    except ArithmeticError as error:
+        raise ValueError(f"mass matrix is singular on the free dofs ({error})") from error
+
+    displacement = np.empty((t.size, size))
+    velocity = np.empty((t.size, size))
+    acceleration = np.empty((t.size, size))
+    iterations = np.zeros(t.size, dtype=np.int64)
+    displacement[0], velocity[0], acceleration[0] = u, v, a
+
+    bar = tqdm(total=t.size - 1, desc="time steps", unit="step", disable=None if progress else True)
+    try:
+        for index in range(1, t.size):
+            h = float(t[index] - t[index - 1])
+            time_f = float(t[index - 1] + (1.0 - alpha_f) * h)
+            u_pred = u + h * v + h * h * (0.5 - beta) * a
+            v_pred = v + h * (1.0 - gamma) * a
+            step_system = _AlphaStep(
+                balance, scheme, h, time_f, u_pred, v_pred, u_old=u, v_old=v, a_old=a
+            )
+            result = newton(
+                step_system, a, tolerance=tolerance, max_iterations=max_iterations,
+                fixed=fixed, step=float(t[index]),
+            )  # fmt: skip
+            a = result.solution
+            u = u_pred + beta * h * h * a
+            v = v_pred + gamma * h * a
+            displacement[index], velocity[index], acceleration[index] = u, v, a
+            iterations[index] = result.iterations
+            bar.update(1)
+    finally:
+        bar.close()
+    logger.info(
+        "integrate: %d steps, rho_inf = %g, %d Newton iterations",
+        t.size - 1, scheme.spectral_radius, int(iterations.sum()),
+    )  # fmt: skip
+    return TimeHistory(t, displacement, velocity, acceleration, iterations)
