@@ -3,10 +3,10 @@
 ``mesh`` builds meshes, ``materials`` holds the hyperelastic laws, ``elements`` the vectorised
 element kernels and ``assembly`` scatters them into global residuals and sparse tangents, optionally
 over an element subset with weights (hyper-reduction); ``solvers`` has Newton with load stepping,
-the (gyroscopic) eigenvalue problems and generalized-alpha time integration. Equations:
-``docs/theory/fe_core.md`` and ``docs/theory/fe_solvers.md``.
+the (gyroscopic) eigenvalue problems and generalized-alpha time integration; ``ale`` the rolling
+terms on a non-rotating mesh; ``acoustics`` the air cavity. Equations: ``docs/theory/fe_*.md``.
 """
 
-from tiremodels.fe import assembly, elements, materials, mesh, solvers
+from tiremodels.fe import acoustics, ale, assembly, elements, materials, mesh, solvers
 
-__all__ = ["assembly", "elements", "materials", "mesh", "solvers"]
+__all__ = ["acoustics", "ale", "assembly", "elements", "materials", "mesh", "solvers"]
