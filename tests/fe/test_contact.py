@@ -1,0 +1,311 @@
+"""Specifications of the penalty road contact of :mod:`tiremodels.fe.contact`."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from functools import cache
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from tiremodels.fe import solvers
+from tiremodels.fe.assembly import Assembler, ElementGroup
+from tiremodels.fe.contact import (
+    RoadContact,
+    contact_length,
+    contact_window,
+    tributary_lengths,
+)
+from tiremodels.fe.materials import NeoHookean
+from tiremodels.fe.mesh import annulus, rectangle
+from tiremodels.road import FlatRoad, TrapezoidCleat
+
+Vector = NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class WavyRoad:
+    """A sloped, curved test road: z = a sin(2 pi s / wavelength) + slope s."""
+
+    amplitude: float = 0.01
+    wavelength: float = 0.15
+    slope: float = 0.1
+
+    def height(self, x: ArrayLike) -> Vector:
+        s = np.asarray(x, dtype=np.float64)
+        result: Vector = self.amplitude * np.sin(2 * np.pi * s / self.wavelength) + self.slope * s
+        return result
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        return (-math.inf, math.inf)
+
+    def describe(self) -> str:
+        return "wavy test road"
+
+
+# --------------------------------------------------------------------------------------------
+# 1. consistent tangent
+# --------------------------------------------------------------------------------------------
+
+
+def finite_difference_jacobian(
+    contact: RoadContact, u: Vector, X: Vector, time: float, velocity: Vector | None, step: float
+) -> Vector:
+    jac = np.zeros((u.size, u.size))
+    for j in range(u.size):
+        du = np.zeros(u.size)
+        du[j] = step
+        plus = contact.forces(u + du, X, time, velocity).residual
+        minus = contact.forces(u - du, X, time, velocity).residual
+        jac[:, j] = (plus - minus) / (2 * step)
+    return jac
+
+
+def strip_with_mixed_contact(road: object) -> tuple[Vector, Vector, Vector, NDArray[np.int64]]:
+    """A strip of 12 bottom nodes, half penetrating a road and half clear of it."""
+    mesh = rectangle(0.12, 0.02, 12, 1)
+    X = np.asarray(mesh.nodes)
+    rng = np.random.default_rng(3)
+    bottom = np.asarray(mesh.node_sets["bottom"])
+    u = 1e-4 * rng.standard_normal(mesh.n_dofs)
+    assert hasattr(road, "height")
+    surface = road.height(X[bottom, 0] + 0.4 * 0.01 + 0.02)
+    # alternate penetrations of -2 mm and clearances of +2 mm (none within the FD step of 0)
+    target = np.where(np.arange(bottom.size) % 2 == 0, -2e-3, 2e-3)
+    u[2 * bottom + 1] = surface + target - X[bottom, 1]
+    velocity = 0.02 * rng.standard_normal(mesh.n_dofs)
+    return X, u, velocity, bottom
+
+
+@pytest.mark.parametrize("road", [FlatRoad(0.003), WavyRoad()], ids=["flat", "wavy"])
+@pytest.mark.parametrize("friction", [0.0, 0.8], ids=["frictionless", "friction"])
+def test_tangent_is_the_finite_difference_jacobian(road: object, friction: float) -> None:
+    X, u, velocity, bottom = strip_with_mixed_contact(road)
+    contact = RoadContact(
+        road=road,  # type: ignore[arg-type]
+        nodes=bottom,
+        penalty=1e9,
+        speed=0.01,
+        start=0.02,
+        friction=friction,
+        slip_regularisation=0.05,
+    )
+    time = 0.4
+    state = contact.forces(u, X, time, velocity)
+    assert 0 < state.active.sum() < bottom.size  # both active and inactive nodes
+    analytic = state.tangent.toarray()
+    numeric = finite_difference_jacobian(contact, u, X, time, velocity, 1e-8)
+    error = np.max(np.abs(analytic - numeric)) / np.max(np.abs(analytic))
+    assert error < 1e-5
+    if road == FlatRoad(0.003) and friction == 0.0:
+        assert np.allclose(analytic, analytic.T)
+    if friction > 0:
+        assert state.velocity_tangent is not None
+        dv = 1e-6
+        e = np.zeros(u.size)
+        e[2 * bottom[0]] = dv
+        plus = contact.forces(u, X, time, velocity + e).residual
+        minus = contact.forces(u, X, time, velocity - e).residual
+        column = state.velocity_tangent.toarray()[:, 2 * bottom[0]]
+        assert np.allclose((plus - minus) / (2 * dv), column, rtol=1e-6, atol=1e-6)
+
+
+def test_force_is_the_gradient_of_the_penalty_energy_on_a_slope() -> None:
+    """On a road of slope h' the force on a node points along (-h', 1), vertical part f_n."""
+    contact = RoadContact(
+        road=WavyRoad(amplitude=0.0, slope=0.2), nodes=[0], penalty=1e6, penalty_kind="per_node"
+    )
+    state = contact.forces(np.zeros(2), np.array([[0.5, 0.09]]))
+    assert state.gaps[0] == pytest.approx(-0.01)
+    assert state.normal_forces[0] == pytest.approx(1e4)
+    assert state.total_force == pytest.approx([-0.2 * 1e4, 1e4])
+
+
+# --------------------------------------------------------------------------------------------
+# 2. pressed elastic ring
+# --------------------------------------------------------------------------------------------
+
+RING_INNER, RING_OUTER = 0.25, 0.3  # m
+PRESS = 4e-3  # m
+RUBBER = NeoHookean(shear_modulus=1e6, bulk_modulus=5e7, density=1100.0)
+PENALTY = 1e10  # Pa/m
+
+
+class PressedRing(NamedTuple):
+    force: float  # F_z of the road on the ring [N]
+    imbalance: float  # max |rim reaction + contact force| [N]
+    pressure: Vector  # f_n / L_i per window node [Pa per unit thickness]
+    x: Vector  # current x of the window nodes [m]
+    patch: float  # gap-interpolated patch length [m]
+    length: float  # Hertz-equivalent length from the force moments [m]
+    spacing: float  # node spacing on the tread [m]
+
+
+@cache
+def pressed_ring(n_theta: int, n_radial: int) -> PressedRing:
+    """Press the ring (rigid rim: inner nodes fixed) onto a flat road by PRESS."""
+    mesh = annulus(RING_INNER, RING_OUTER, n_theta, n_radial)
+    X = np.asarray(mesh.nodes)
+    assembler = Assembler(mesh, [ElementGroup("ring", "ring", "solid", material=RUBBER)])
+    window = contact_window(X, mesh.node_sets["outer"], (-0.2, 0.2), z_max=-0.1)
+    base = RoadContact(
+        road=FlatRoad(),
+        nodes=window,
+        penalty=PENALTY,
+        segments=mesh.blocks["outer_surface"],
+        road_offset=-RING_OUTER,
+    )
+    fixed = mesh.dofs(mesh.node_sets["inner"])
+
+    def system(u: Vector, load: float) -> tuple[Vector, sp.csr_matrix]:
+        contact = dataclasses.replace(base, road_offset=-RING_OUTER + load * PRESS)
+        bulk = assembler.assemble(u)
+        state = contact.forces(u, X)
+        assert bulk.tangent is not None
+        return bulk.residual + state.residual, bulk.tangent + state.tangent
+
+    u = solvers.load_stepping(system, np.zeros(mesh.n_dofs), steps=4, fixed=fixed, tolerance=1e-10)
+    contact = dataclasses.replace(base, road_offset=-RING_OUTER + PRESS)
+    positions = X + u.reshape(-1, 2)
+    state = contact.forces(u, X)
+    internal = assembler.assemble(u, tangent=False).residual
+    rim = internal[fixed].reshape(-1, 2).sum(axis=0)  # reaction of the rim on the ring [N]
+    x_rear, x_front = contact.patch_extent(positions)
+    x = positions[window, 0]
+    return PressedRing(
+        force=float(state.total_force[1]),
+        imbalance=float(np.max(np.abs(rim + state.total_force))),
+        pressure=state.normal_forces / contact.tributary(X),
+        x=x,
+        patch=x_front - x_rear,
+        length=contact_length(x, state.normal_forces),
+        spacing=2 * math.pi * RING_OUTER / n_theta,
+    )
+
+
+MESHES = [(96, 2), (192, 4), (384, 8)]  # uniform refinement, element aspect ~ 1
+
+
+def test_pressed_ring_contact_force_balances_the_rim_reaction() -> None:
+    for mesh in MESHES[:2]:
+        ring = pressed_ring(*mesh)
+        assert ring.force > 0  # the road pushes the ring up
+        assert ring.imbalance < 1e-6 * ring.force
+        assert np.all(ring.pressure >= 0.0)
+
+
+def test_pressed_ring_patch_converges_and_pressure_is_smooth() -> None:
+    rings = [pressed_ring(*m) for m in MESHES]
+    lengths = np.array([ring.length for ring in rings])
+    forces = np.array([ring.force for ring in rings])
+    assert np.abs(np.diff(lengths))[1] < 0.5 * np.abs(np.diff(lengths))[0]
+    assert np.abs(np.diff(forces))[1] < np.abs(np.diff(forces))[0]
+    fine = rings[-1]
+    # the active-set edge agrees with the moment length to within the node spacing per side
+    assert abs(fine.patch - fine.length) < 2 * fine.spacing
+    # about 2 sqrt(2 R delta) for a shallow press
+    assert fine.length == pytest.approx(2 * math.sqrt(2 * RING_OUTER * PRESS), rel=0.1)
+    loaded = fine.pressure > 0
+    p = fine.pressure[loaded]
+    peak = int(np.argmax(p))
+    # smooth: rising to the peak, falling after it, peak at x = 0, symmetric
+    assert np.all(np.diff(p[: peak + 1]) >= 0.0)
+    assert np.all(np.diff(p[peak:]) <= 0.0)
+    assert abs(fine.x[loaded][peak]) < fine.spacing
+    assert np.allclose(p, p[::-1], rtol=1e-4, atol=1e-6 * p[peak])
+
+
+def test_contact_length_of_an_elliptic_pressure_is_its_width() -> None:
+    x = np.linspace(-0.05, 0.05, 2001)
+    pressure = np.sqrt(np.maximum(0.05**2 - x**2, 0.0))
+    assert contact_length(x + 0.3, pressure) == pytest.approx(0.1, rel=1e-3)
+    assert contact_length(x, np.zeros_like(x)) == 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# 3. the road flows through the mesh
+# --------------------------------------------------------------------------------------------
+
+
+def test_gap_over_a_moving_trapezoidal_cleat() -> None:
+    cleat = TrapezoidCleat(height=0.01, top_length=0.02, ramp_length=0.01, start=0.5)
+    speed, start, offset = 10.0, 0.3, -0.002
+    contact = RoadContact(
+        road=cleat, nodes=[1], penalty=1e8, speed=speed, start=start, road_offset=offset
+    )
+    positions = np.array([[0.0, 0.0], [0.012, 0.004]])
+    times = np.linspace(0.0, 0.03, 61)
+    expected = positions[1, 1] - cleat.height(positions[1, 0] + speed * times + start) - offset
+    gaps = np.array([contact.gaps(positions, t)[0] for t in times])
+    assert np.array_equal(gaps, expected)
+    assert gaps.min() < 0 < gaps.max()  # the cleat passes under the node
+    # before and after the cleat the node sees the flat road
+    assert gaps[0] == pytest.approx(0.006) and gaps[-1] == pytest.approx(0.006)
+
+
+# --------------------------------------------------------------------------------------------
+# 4. penalty per unit length
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("elements", [1, 3, 10, 57])
+def test_uniform_penetration_force_is_independent_of_the_node_count(elements: int) -> None:
+    length, depth, penalty, thickness = 0.3, 1e-3, 2e9, 0.05
+    mesh = rectangle(length, 0.01, elements, 1)
+    bottom = np.asarray(mesh.node_sets["bottom"])
+    contact = RoadContact(road=FlatRoad(depth), nodes=bottom, penalty=penalty, thickness=thickness)
+    state = contact.forces(np.zeros(mesh.n_dofs), mesh.nodes)
+    assert state.total_force[1] == pytest.approx(penalty * depth * length * thickness, rel=1e-12)
+    assert state.total_force[0] == pytest.approx(0.0, abs=1e-9)
+    assert np.all(state.active)
+
+
+def test_tributary_lengths_from_segments_and_chain_agree_inside() -> None:
+    mesh = annulus(0.2, 0.3, 40, 1)
+    X = np.asarray(mesh.nodes)
+    window = contact_window(X, mesh.node_sets["outer"], (-0.1, 0.1), z_max=0.0)
+    assert np.all(np.diff(X[window, 0]) > 0)
+    chain = tributary_lengths(X, window)
+    segments = tributary_lengths(X, window, mesh.blocks["outer_surface"])
+    spacing = 2 * 0.3 * math.sin(math.pi / 40)
+    assert np.allclose(segments, spacing)
+    assert np.allclose(chain[1:-1], spacing) and np.allclose(chain[[0, -1]], spacing / 2)
+
+
+def test_invalid_inputs_name_the_field() -> None:
+    with pytest.raises(ValueError, match="penalty"):
+        RoadContact(road=FlatRoad(), nodes=[0], penalty=-1.0)
+    with pytest.raises(ValueError, match="slip_regularisation"):
+        RoadContact(road=FlatRoad(), nodes=[0], penalty=1.0, slip_regularisation=0.0)
+    with pytest.raises(ValueError, match="penalty_kind"):
+        RoadContact(road=FlatRoad(), nodes=[0], penalty=1.0, penalty_kind="pointwise")  # type: ignore[arg-type]
+    contact = RoadContact(road=FlatRoad(), nodes=[3], penalty=1.0)
+    with pytest.raises(ValueError, match="outside"):
+        contact.gaps(np.zeros((2, 2)))
+
+
+def test_friction_opposes_the_slip_relative_to_the_moving_road() -> None:
+    speed, mu = 20.0, 0.9
+    contact = RoadContact(
+        road=FlatRoad(),
+        nodes=[0],
+        penalty=1e6,
+        penalty_kind="per_node",
+        speed=speed,
+        friction=mu,
+        slip_regularisation=0.01,
+    )
+    X, u = np.array([[0.0, -0.001]]), np.zeros(2)
+    rolling = contact.forces(u, X, velocity=np.array([-speed, 0.0]))  # moves with the road
+    assert rolling.friction_forces[0] == pytest.approx(0.0, abs=1e-12)
+    sliding = contact.forces(u, X, velocity=np.array([-speed + 1.0, 0.0]))  # slides forward
+    assert sliding.normal_forces[0] == pytest.approx(1e3)
+    assert sliding.total_force == pytest.approx([-mu * 1e3, 1e3])
+    static = contact.forces(u, X)  # no velocity: frictionless (static solves)
+    assert static.total_force == pytest.approx([0.0, 1e3])
+    assert static.velocity_tangent is None

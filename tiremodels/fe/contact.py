@@ -1,0 +1,479 @@
+"""Penalty contact of tread nodes with a road that flows through the spatial (ALE) mesh.
+
+The mesh does not rotate (REFERENCE section 4): the contact window stays at the bottom of the
+tire and the road moves through it. At time ``t`` the road point under the spatial position ``x``
+has the road coordinate ``s = x + V t + x0`` and the surface lies at ``z = h(s) + road_offset``,
+with ``h`` any :class:`~tiremodels.road.Road`. Every candidate node ``i`` at the current position
+``(x_i, z_i)`` has the vertical gap
+
+    g_i = z_i - h(x_i + V t + x0) - road_offset          (> 0 open, < 0 penetrating)
+
+and carries the penalty normal force ``f_n,i = k_p <-g_i> L_i b`` [N] with the tributary length
+``L_i`` [m] of the node along the reference surface and the out-of-plane thickness ``b`` [m]. The
+residual contribution (``residual = internal - external``, as in
+:mod:`tiremodels.fe.assembly`) is the gradient of the penalty energy
+``Pi_c = 1/2 sum_i k_p L_i b <-g_i>^2``, so the tangent is symmetric and includes the road slope
+and curvature. Optional regularised Coulomb friction acts along x. Wheel plane: x forward, z up
+(ISO-W), SI units; a positive vertical contact force ``F_z`` pushes the tire up (pressing).
+Equations: ``docs/theory/fe_contact.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal, NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from tiremodels._validation import (
+    require_choice,
+    require_finite,
+    require_non_negative,
+    require_positive,
+)
+from tiremodels.road import Road
+
+__all__ = [
+    "ContactState",
+    "PenaltyKind",
+    "RoadContact",
+    "contact_length",
+    "contact_window",
+    "tributary_lengths",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+PenaltyKind = Literal["per_length", "per_node"]
+
+
+class ContactState(NamedTuple):
+    """Contact contribution to the global system at one state.
+
+    Attributes
+    ----------
+    residual : ndarray, shape (n_dofs,)
+        Contribution to ``residual = internal - external`` [N]: minus the contact force on the tire.
+    tangent : scipy.sparse.csr_matrix, shape (n_dofs, n_dofs)
+        ``d residual / d u`` at fixed velocity [N/m] (normal part symmetric; friction adds an
+        unsymmetric row). Its pattern holds the 2x2 block of every candidate node, active or not.
+    velocity_tangent : scipy.sparse.csr_matrix or None
+        ``d residual / d velocity`` [N s/m] of the friction force (None without friction).
+    gaps : ndarray, shape (n_candidates,)
+        Vertical gaps ``g_i`` [m] of the candidate nodes (< 0 penetrating).
+    active : ndarray of bool, shape (n_candidates,)
+        ``g_i < 0``.
+    normal_forces : ndarray, shape (n_candidates,)
+        ``f_n,i = k_p <-g_i> L_i b`` [N], >= 0 (the vertical component of the node's normal force).
+    friction_forces : ndarray, shape (n_candidates,)
+        Tangential (x) friction force on each node [N] (0 without friction).
+    total_force : ndarray, shape (2,)
+        Sum of the contact forces on the tire, ``(F_x, F_z)`` [N]; ``F_z > 0`` presses the tire up.
+    """
+
+    residual: FloatArray
+    tangent: sp.csr_matrix
+    velocity_tangent: sp.csr_matrix | None
+    gaps: FloatArray
+    active: NDArray[np.bool_]
+    normal_forces: FloatArray
+    friction_forces: FloatArray
+    total_force: FloatArray
+
+
+def tributary_lengths(
+    reference_nodes: ArrayLike,
+    nodes: ArrayLike,
+    segments: ArrayLike | None = None,
+) -> FloatArray:
+    """Reference surface length attributed to each contact node [m].
+
+    Parameters
+    ----------
+    reference_nodes : array_like, shape (n_nodes, 2)
+        Reference coordinates of all mesh nodes [m].
+    nodes : array_like of int, shape (n_candidates,)
+        Candidate contact nodes.
+    segments : array_like of int, shape (n_segments, 2), optional
+        Line2 connectivity of the surface (e.g. the mesh block ``"outer_surface"``); each segment
+        gives half its length to each of its two nodes. Without it, ``nodes`` is taken as an
+        ordered open chain: interior nodes get half of both neighbouring spans, the two end nodes
+        half of one span.
+
+    Returns
+    -------
+    ndarray, shape (n_candidates,)
+        Tributary lengths ``L_i`` [m]; they sum to the surface length they cover.
+    """
+    coords = np.asarray(reference_nodes, dtype=np.float64)
+    ids = np.asarray(nodes, dtype=np.int64).reshape(-1)
+    if segments is None:
+        if ids.size < 2:
+            raise ValueError("tributary_lengths needs >= 2 ordered nodes or the segments")
+        spans = np.linalg.norm(np.diff(coords[ids], axis=0), axis=1)
+        lengths = np.zeros(ids.size)
+        lengths[:-1] += 0.5 * spans
+        lengths[1:] += 0.5 * spans
+        return lengths
+    conn = np.asarray(segments, dtype=np.int64)
+    if conn.ndim != 2 or conn.shape[1] != 2:
+        raise ValueError(f"segments has shape {conn.shape}, expected (n_segments, 2)")
+    spans = np.linalg.norm(coords[conn[:, 1]] - coords[conn[:, 0]], axis=1)
+    per_node = np.bincount(
+        conn.ravel(), weights=np.repeat(0.5 * spans, 2), minlength=coords.shape[0]
+    )
+    result = np.asarray(per_node[ids], dtype=np.float64)
+    if np.any(result <= 0.0):
+        missing = ids[result <= 0.0].tolist()
+        raise ValueError(f"contact nodes {missing} lie on none of the segments")
+    return result
+
+
+def contact_window(
+    reference_nodes: ArrayLike,
+    candidates: ArrayLike,
+    x_limits: tuple[float, float],
+    z_max: float | None = None,
+) -> IntArray:
+    """The candidate nodes inside a fixed spatial window, ordered by increasing x.
+
+    The ALE mesh does not rotate, so the window where the road can touch the tread is fixed in
+    space (at the bottom of the tire) and may be meshed finely.
+
+    Parameters
+    ----------
+    reference_nodes : array_like, shape (n_nodes, 2)
+        Reference coordinates [m].
+    candidates : array_like of int
+        Nodes that may touch (e.g. the mesh node set ``"outer"``).
+    x_limits : tuple of float
+        ``(x_min, x_max)`` of the window [m].
+    z_max : float, optional
+        Keep only nodes with reference ``z <= z_max`` [m] (the lower half of a ring: ``0``).
+
+    Returns
+    -------
+    ndarray of int
+        Node indices in the window, sorted by reference x (an ordered chain along the bottom).
+    """
+    coords = np.asarray(reference_nodes, dtype=np.float64)
+    ids = np.asarray(candidates, dtype=np.int64).reshape(-1)
+    x_min, x_max = (require_finite("x_limits", value, "m") for value in x_limits)
+    if not x_min < x_max:
+        raise ValueError(f"x_limits = {x_limits} must satisfy x_min < x_max")
+    keep = (coords[ids, 0] >= x_min) & (coords[ids, 0] <= x_max)
+    if z_max is not None:
+        keep &= coords[ids, 1] <= z_max
+    selected = ids[keep]
+    ordered: IntArray = selected[np.argsort(coords[selected, 0], kind="stable")].astype(np.int64)
+    return ordered
+
+
+def contact_length(x: ArrayLike, normal_forces: ArrayLike) -> float:
+    """Hertz-equivalent contact length from the second moment of the normal forces [m].
+
+    ``L = 4 sqrt(sum f_i (x_i - x_c)^2 / sum f_i)`` with the centre of pressure
+    ``x_c = sum f_i x_i / sum f_i``. It equals the patch length ``2 a`` exactly for the elliptic
+    (Hertz) pressure ``p ~ sqrt(a^2 - x^2)`` (``2 a / sqrt(3) * 2 sqrt(3) / 2 = 1.15 * 2 a`` for a
+    uniform one) and, being an integral of the force distribution, converges smoothly with mesh
+    refinement, where the edge of the active set moves by whole node spacings.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        Current x of the contact nodes [m].
+    normal_forces : array_like, shape (n,)
+        Normal forces of the nodes [N], >= 0.
+
+    Returns
+    -------
+    float
+        Equivalent length [m]; 0 without contact.
+    """
+    xs = np.asarray(x, dtype=np.float64).reshape(-1)
+    f = np.asarray(normal_forces, dtype=np.float64).reshape(-1)
+    if xs.shape != f.shape:
+        raise ValueError(f"x has shape {xs.shape}, normal_forces {f.shape}: they must match")
+    total = float(f.sum())
+    if total <= 0.0:
+        return 0.0
+    centre = float(f @ xs) / total
+    return 4.0 * math.sqrt(float(f @ (xs - centre) ** 2) / total)
+
+
+@dataclass(frozen=True, eq=False)
+class RoadContact:
+    """Node-to-road penalty contact with a road profile moving through the spatial mesh.
+
+    Parameters
+    ----------
+    road : Road
+        Height profile ``h(s)`` [m] over the road coordinate ``s`` [m] (z up).
+    nodes : array_like of int
+        Candidate contact nodes (tread nodes in the contact window), ordered along the surface
+        when ``segments`` is not given (see :func:`contact_window`).
+    penalty : float
+        Penalty stiffness ``k_p`` > 0. With ``penalty_kind="per_length"`` (default) in Pa/m
+        (pressure per metre of penetration; node force ``k_p <-g> L_i b``), so the patch and its
+        pressure converge with mesh refinement; with ``"per_node"`` in N/m per node
+        (``k_p <-g>``).
+    road_offset : float
+        Height of the road's zero level in the mesh frame [m] (for a ring centred at the axle,
+        ``-R + delta`` presses it down by ``delta``).
+    speed : float
+        Road speed ``V`` [m/s] through the mesh: the road moves towards -x at ``V`` (the wheel
+        travels forward), so at time ``t`` spatial ``x`` sits over road coordinate
+        ``s = x + V t + x0``.
+    start : float
+        Road coordinate ``x0`` [m] under ``x = 0`` at ``t = 0``.
+    friction : float
+        Regularised Coulomb coefficient ``mu`` >= 0 (-); 0 (default) is frictionless.
+    slip_regularisation : float
+        Slip velocity ``eps`` > 0 [m/s] of ``tanh(v_slip / eps)``.
+    thickness : float
+        Out-of-plane thickness ``b`` [m] of the 2-D slab (per-length penalty only).
+    segments : array_like of int, shape (n_segments, 2), optional
+        Line2 surface connectivity for the tributary lengths (e.g. the mesh block
+        ``"outer_surface"``); default: ``nodes`` as an ordered chain.
+    penalty_kind : {"per_length", "per_node"}
+        Meaning of ``penalty``.
+    slope_step : float
+        Step ``delta`` [m] of the central differences that give the road slope ``h'`` and
+        curvature ``h''`` from ``road.height`` (the :class:`~tiremodels.road.Road` protocol has no
+        derivative). At kinks of piecewise-linear roads the slope is the average of both sides.
+
+    Notes
+    -----
+    The gap is the vertical distance to the road; for a road slope ``h'`` it equals the normal
+    gap times ``sqrt(1 + h'^2)``, i.e. the normal gap to first order in the slope. The force is
+    the gradient of the penalty energy, so it acts along the (unnormalised) road normal
+    ``(-h', 1)``: its vertical component is ``f_n`` and its x component ``-h' f_n``.
+    ``nodes`` and ``segments`` are stored as read-only int arrays; instances compare by identity
+    (use :func:`dataclasses.replace` to move the road, e.g. ``road_offset`` in a load ramp).
+    """
+
+    road: Road
+    nodes: ArrayLike
+    penalty: float
+    road_offset: float = 0.0
+    speed: float = 0.0
+    start: float = 0.0
+    friction: float = 0.0
+    slip_regularisation: float = 0.01
+    thickness: float = 1.0
+    segments: ArrayLike | None = None
+    penalty_kind: PenaltyKind = "per_length"
+    slope_step: float = 1e-5
+    _ids: IntArray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.road, Road):
+            raise ValueError(f"road = {self.road!r} must implement the Road protocol")
+        ids = np.array(self.nodes, dtype=np.int64).reshape(-1)
+        if ids.size == 0:
+            raise ValueError("nodes must hold at least one candidate contact node")
+        if ids.min() < 0:
+            raise ValueError(f"nodes must be >= 0 (min {ids.min()})")
+        if np.unique(ids).size != ids.size:
+            raise ValueError("nodes must not repeat a node")
+        ids.setflags(write=False)
+        object.__setattr__(self, "_ids", ids)
+        object.__setattr__(self, "nodes", ids)
+        if self.segments is not None:
+            conn = np.array(self.segments, dtype=np.int64)
+            if conn.ndim != 2 or conn.shape[1] != 2:
+                raise ValueError(f"segments has shape {conn.shape}, expected (n_segments, 2)")
+            conn.setflags(write=False)
+            object.__setattr__(self, "segments", conn)
+        require_positive("penalty", self.penalty, "Pa/m or N/m")
+        require_finite("road_offset", self.road_offset, "m")
+        require_finite("speed", self.speed, "m/s")
+        require_finite("start", self.start, "m")
+        require_non_negative("friction", self.friction)
+        require_positive("slip_regularisation", self.slip_regularisation, "m/s")
+        require_positive("thickness", self.thickness, "m")
+        require_choice("penalty_kind", self.penalty_kind, ("per_length", "per_node"))
+        require_positive("slope_step", self.slope_step, "m")
+
+    # ---------------------------------------------------------------- kinematics
+
+    def road_coordinate(self, x: ArrayLike, time: float) -> FloatArray:
+        """Road coordinate ``s = x + V t + x0`` [m] under the spatial x [m] at ``time`` [s]."""
+        return np.asarray(x, dtype=np.float64) + self.speed * float(time) + self.start
+
+    def surface(self, x: ArrayLike, time: float) -> FloatArray:
+        """Road surface height in the mesh frame, ``h(s) + road_offset`` [m], under spatial x."""
+        return self.road.height(self.road_coordinate(x, time)) + self.road_offset
+
+    def _profile(self, x: FloatArray, time: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Surface height [m], slope h' [-] and curvature h'' [1/m] under spatial x."""
+        s = self.road_coordinate(x, time)
+        d = self.slope_step
+        h0 = self.road.height(s)
+        hp = self.road.height(s + d)
+        hm = self.road.height(s - d)
+        return h0 + self.road_offset, (hp - hm) / (2.0 * d), (hp - 2.0 * h0 + hm) / d**2
+
+    def gaps(self, positions: ArrayLike, time: float = 0.0) -> FloatArray:
+        """Vertical gaps of the candidate nodes [m].
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_nodes, 2)
+            Current coordinates ``(x, z)`` [m] of all mesh nodes (reference + displacement).
+        time : float
+            Time [s].
+
+        Returns
+        -------
+        ndarray, shape (n_candidates,)
+            ``g_i = z_i - h(x_i + V t + x0) - road_offset`` [m]; < 0 penetrating.
+        """
+        current = self._candidate_positions(positions)
+        return current[:, 1] - self.surface(current[:, 0], time)
+
+    def tributary(self, reference_nodes: ArrayLike) -> FloatArray:
+        """Tributary lengths ``L_i`` [m] of the candidates (see :func:`tributary_lengths`)."""
+        return tributary_lengths(reference_nodes, self._ids, self.segments)
+
+    def node_stiffness(self, reference_nodes: ArrayLike) -> FloatArray:
+        """Penalty stiffness of each candidate node, ``k_p L_i b`` or ``k_p`` [N/m]."""
+        if self.penalty_kind == "per_node":
+            return np.full(self._ids.size, float(self.penalty))
+        return self.penalty * self.thickness * self.tributary(reference_nodes)
+
+    def _candidate_positions(self, positions: ArrayLike) -> FloatArray:
+        coords = np.asarray(positions, dtype=np.float64)
+        if coords.ndim != 2 or coords.shape[1] != 2:
+            raise ValueError(f"positions has shape {coords.shape}, expected (n_nodes, 2)")
+        if self._ids.max() >= coords.shape[0]:
+            raise ValueError(
+                f"contact node {int(self._ids.max())} is outside the {coords.shape[0]} nodes"
+            )
+        result: FloatArray = coords[self._ids]
+        return result
+
+    # ---------------------------------------------------------------- forces
+
+    def forces(
+        self,
+        u: ArrayLike,
+        reference_nodes: ArrayLike,
+        time: float = 0.0,
+        velocity: ArrayLike | None = None,
+    ) -> ContactState:
+        """Contact residual, tangent and forces at the displacement ``u`` and ``time``.
+
+        Parameters
+        ----------
+        u : array_like, shape (n_dofs,)
+            Global displacement [m], node ``i`` at dofs ``2 i`` (x) and ``2 i + 1`` (z).
+        reference_nodes : array_like, shape (n_nodes, 2)
+            Reference coordinates [m] (``mesh.nodes``); current positions are ``X + u``.
+        time : float
+            Time [s] (positions the road, ``s = x + V t + x0``).
+        velocity : array_like, shape (n_dofs,), optional
+            Material velocity of the nodes in the spatial frame [m/s] (for the ALE mesh: the
+            rigid-rotation velocity plus the deformation rate). Needed for friction only: the slip
+            velocity is ``v_x + V`` (node minus road, the road moves at ``-V``). Without it the
+            friction force is skipped (static solves).
+
+        Returns
+        -------
+        ContactState
+            Residual (``-`` contact force) [N], tangent [N/m], friction velocity tangent
+            [N s/m], gaps [m], active set, normal and friction forces per node [N] and the total
+            contact force on the tire ``(F_x, F_z)`` [N], ``F_z > 0`` pressing.
+        """
+        X = np.asarray(reference_nodes, dtype=np.float64)
+        n_dofs = 2 * X.shape[0] if X.ndim == 2 else -1
+        disp = np.asarray(u, dtype=np.float64).reshape(-1)
+        if disp.shape != (n_dofs,):
+            raise ValueError(f"u has shape {disp.shape}, expected ({n_dofs},)")
+        ids = self._ids
+        current = self._candidate_positions(X) + disp.reshape(-1, 2)[ids]
+        surface, slope, curvature = self._profile(current[:, 0], time)
+        gaps = current[:, 1] - surface
+        active = gaps < 0.0
+        stiffness = self.node_stiffness(X)
+        normal = stiffness * np.maximum(-gaps, 0.0)
+        on = active.astype(np.float64)
+
+        # normal part: r = -f_n (-h', 1) ; K = c H grad g grad g^T + f_n h'' e_x e_x^T
+        r_x = normal * slope
+        r_z = -normal
+        k_xx = stiffness * on * slope**2 + normal * curvature
+        k_xz = -stiffness * on * slope
+        k_zx = k_xz.copy()
+        k_zz = stiffness * on
+
+        friction = np.zeros(ids.size)
+        velocity_tangent: sp.csr_matrix | None = None
+        if self.friction > 0.0 and velocity is not None:
+            vel = np.asarray(velocity, dtype=np.float64).reshape(-1)
+            if vel.shape != (n_dofs,):
+                raise ValueError(f"velocity has shape {vel.shape}, expected ({n_dofs},)")
+            slip = vel.reshape(-1, 2)[ids, 0] + self.speed
+            shape = np.tanh(slip / self.slip_regularisation)
+            friction = -self.friction * normal * shape
+            r_x = r_x - friction
+            # d f_n / d(x, z) = c H (h', -1); r_x += mu tanh * f_n
+            k_xx = k_xx + self.friction * shape * stiffness * on * slope
+            k_xz = k_xz - self.friction * shape * stiffness * on
+            dr_dv = self.friction * normal * (1.0 - shape**2) / self.slip_regularisation
+            velocity_tangent = sp.csr_matrix((dr_dv, (2 * ids, 2 * ids)), shape=(n_dofs, n_dofs))
+
+        residual = np.zeros(n_dofs)
+        residual[2 * ids] = r_x
+        residual[2 * ids + 1] = r_z
+        rows = np.concatenate([2 * ids, 2 * ids, 2 * ids + 1, 2 * ids + 1])
+        cols = np.concatenate([2 * ids, 2 * ids + 1, 2 * ids, 2 * ids + 1])
+        data = np.concatenate([k_xx, k_xz, k_zx, k_zz])
+        tangent = sp.csr_matrix((data, (rows, cols)), shape=(n_dofs, n_dofs))
+        total = np.array([-float(r_x.sum()), -float(r_z.sum())])
+        return ContactState(
+            residual=residual,
+            tangent=tangent,
+            velocity_tangent=velocity_tangent,
+            gaps=gaps,
+            active=active,
+            normal_forces=normal,
+            friction_forces=friction,
+            total_force=total,
+        )
+
+    def patch_extent(self, positions: ArrayLike, time: float = 0.0) -> tuple[float, float]:
+        """Spatial x interval [m] where the road is penetrated, from the gaps between nodes.
+
+        The gap is interpolated linearly along the ordered candidates (their order in ``nodes``);
+        the patch runs between the outermost sign changes, so its length converges with mesh
+        refinement instead of jumping by whole node spacings.
+
+        Parameters
+        ----------
+        positions : array_like, shape (n_nodes, 2)
+            Current coordinates [m] of all mesh nodes.
+        time : float
+            Time [s].
+
+        Returns
+        -------
+        tuple of float
+            ``(x_rear, x_front)`` [m]; ``(nan, nan)`` without contact.
+        """
+        x = self._candidate_positions(positions)[:, 0]
+        g = self.gaps(positions, time)
+        inside = np.flatnonzero(g < 0.0)
+        if inside.size == 0:
+            return (math.nan, math.nan)
+        ends = []
+        for index, neighbour in ((inside[0], inside[0] - 1), (inside[-1], inside[-1] + 1)):
+            if 0 <= neighbour < g.size:
+                weight = g[index] / (g[index] - g[neighbour])
+                ends.append(float(x[index] + weight * (x[neighbour] - x[index])))
+            else:
+                ends.append(float(x[index]))
+        return (min(ends), max(ends))
