@@ -24,7 +24,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from tiremodels._validation import require_finite, require_positive
-from tiremodels.fe.elements import GAUSS_POINTS, GAUSS_WEIGHTS, SHAPE_AT_GAUSS
+from tiremodels.fe.elements import GAUSS_WEIGHTS, SHAPE_AT_GAUSS, quad4_gradients
 from tiremodels.fe.mesh import Mesh
 from tiremodels.fe.solvers import eigenmodes, gyroscopic_modes
 
@@ -40,11 +40,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-_NODE_XI = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
 # dN_a / dxi_j at the 2x2 Gauss points, shape (4 points, 4 nodes, 2)
-_DSHAPE_GAUSS: FloatArray = (
-    0.25 * _NODE_XI[None, :, :] * (1.0 + GAUSS_POINTS[:, None, :] * _NODE_XI[None, :, :])[..., ::-1]
-)
 
 
 @dataclass(frozen=True)
@@ -78,18 +74,7 @@ def _check_coords(coords: ArrayLike) -> FloatArray:
 
 def _gradients(X: FloatArray, thickness: float) -> tuple[FloatArray, FloatArray]:
     """Shape-function gradients ``dN_a/dx_i`` (ne, g, 4, 2) and Gauss volumes (ne, g) [m^3]."""
-    jac = np.einsum("eai,gaj->egij", X, _DSHAPE_GAUSS)
-    det = jac[..., 0, 0] * jac[..., 1, 1] - jac[..., 0, 1] * jac[..., 1, 0]
-    if np.any(det <= 0.0):
-        bad = int(np.argmin(det.min(axis=1)))
-        raise ValueError(f"quad4 element {bad} has a non-positive Jacobian (inverted or cw)")
-    inv = np.empty_like(jac)
-    inv[..., 0, 0] = jac[..., 1, 1]
-    inv[..., 0, 1] = -jac[..., 0, 1]
-    inv[..., 1, 0] = -jac[..., 1, 0]
-    inv[..., 1, 1] = jac[..., 0, 0]
-    inv /= det[..., None, None]
-    gradients: FloatArray = np.einsum("gaj,egji->egai", _DSHAPE_GAUSS, inv)
+    gradients, det = quad4_gradients(X)
     volumes: FloatArray = det * GAUSS_WEIGHTS[None, :] * thickness
     return gradients, volumes
 

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tiremodels._validation import require_finite, require_positive
 from tiremodels.fe.assembly import Assembler
-from tiremodels.fe.elements import GAUSS_POINTS, GAUSS_WEIGHTS, SHAPE_AT_GAUSS
+from tiremodels.fe.elements import GAUSS_WEIGHTS, SHAPE_AT_GAUSS, quad4_gradients
 from tiremodels.fe.mesh import Mesh
 from tiremodels.fe.solvers import newton
 
@@ -47,14 +47,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-
-_NODE_XI = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-# dN_a/dxi_j at the 2x2 Gauss points, shape (4, 4, 2)
-_DSHAPE = (
-    0.25
-    * _NODE_XI[None, :, :]
-    * (1.0 + GAUSS_POINTS[:, None, :] * _NODE_XI[None, :, :])[:, :, ::-1]
-)
 
 
 class AleArrays(NamedTuple):
@@ -104,18 +96,7 @@ def _centre(centre: tuple[float, float]) -> FloatArray:
 
 def _geometry(X: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Gauss point positions (ne, 4, 2), gradients dN_a/dX_i (ne, 4, 4, 2), det J (ne, 4)."""
-    jac = np.einsum("eai,gaj->egij", X, _DSHAPE)
-    det = jac[..., 0, 0] * jac[..., 1, 1] - jac[..., 0, 1] * jac[..., 1, 0]
-    if np.any(det <= 0.0):
-        bad = int(np.argmin(det.min(axis=1)))
-        raise ValueError(f"quad4 element {bad} has a non-positive Jacobian (inverted or cw)")
-    inv = np.empty_like(jac)
-    inv[..., 0, 0] = jac[..., 1, 1]
-    inv[..., 0, 1] = -jac[..., 0, 1]
-    inv[..., 1, 0] = -jac[..., 1, 0]
-    inv[..., 1, 1] = jac[..., 0, 0]
-    inv /= det[..., None, None]
-    gradients = np.einsum("gaj,egji->egai", _DSHAPE, inv)
+    gradients, det = quad4_gradients(X)
     points = np.einsum("ga,eai->egi", SHAPE_AT_GAUSS, X)
     return points, gradients, det
 

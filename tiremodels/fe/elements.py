@@ -30,6 +30,7 @@ __all__ = [
     "line2_truss",
     "quad4_body_load",
     "quad4_gauss_points",
+    "quad4_gradients",
     "quad4_internal",
     "quad4_mass",
 ]
@@ -177,6 +178,12 @@ def quad4_body_load(
         raise ValueError(f"body_force has shape {b.shape}, expected {(*weights.shape, 2)}")
     loads: FloatArray = np.einsum("ga,egi,eg->eai", SHAPE_AT_GAUSS, b, weights)
     return loads.reshape(b.shape[0], 8)
+
+
+def quad4_gradients(coords: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Shape-function gradients ``dN_a/dX_i`` (ne, 4, 4, 2) [1/m] at the 2x2 Gauss points and
+    ``det(dX/dxi)`` (ne, 4) [m^2]; raises ValueError for an inverted or clockwise element."""
+    return _reference_gradients(np.asarray(coords, dtype=np.float64), _DSHAPE_GAUSS)
 
 
 def quad4_internal(
