@@ -32,7 +32,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from tiremodels._validation import require_finite, require_positive
-from tiremodels.fe.assembly import Assembler
+from tiremodels.fe.assembly import Assembler, select_elements
 from tiremodels.fe.elements import GAUSS_WEIGHTS, SHAPE_AT_GAUSS, quad4_gradients
 from tiremodels.fe.mesh import Mesh
 from tiremodels.fe.solvers import newton
@@ -242,22 +242,7 @@ class AleTerms:
         elements: Mapping[str, ArrayLike] | None,
         weights: Mapping[str, ArrayLike] | None,
     ) -> tuple[IntArray, FloatArray]:
-        ne = self._dofs[name].shape[0]
-        if elements is not None and name in elements:
-            selected = np.asarray(elements[name], dtype=np.int64).reshape(-1)
-            if selected.size and (selected.min() < 0 or selected.max() >= ne):
-                raise ValueError(f"elements[{name!r}] must lie in [0, {ne - 1}]")
-        else:
-            selected = np.arange(ne, dtype=np.int64)
-        if weights is not None and name in weights:
-            w = np.asarray(weights[name], dtype=np.float64).reshape(-1)
-            if w.shape != selected.shape:
-                raise ValueError(
-                    f"weights[{name!r}] has {w.size} entries, the selection has {selected.size}"
-                )
-        else:
-            w = np.ones(selected.size)
-        return selected, w
+        return select_elements(name, int(self._dofs[name].shape[0]), elements, weights)
 
     def matrices(
         self,

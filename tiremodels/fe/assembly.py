@@ -30,7 +30,7 @@ from tiremodels.fe.elements import (
 from tiremodels.fe.materials import Material
 from tiremodels.fe.mesh import Mesh
 
-__all__ = ["Assembled", "Assembler", "ElementGroup", "GroupKind"]
+__all__ = ["Assembled", "Assembler", "ElementGroup", "GroupKind", "select_elements"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -106,6 +106,45 @@ class Assembled(NamedTuple):
     residual: FloatArray
     tangent: sp.csr_matrix | None
     energy: float
+
+
+def select_elements(
+    name: str,
+    count: int,
+    elements: Mapping[str, ArrayLike] | None,
+    weights: Mapping[str, ArrayLike] | None,
+) -> tuple[IntArray, FloatArray]:
+    """The selected element indices of a group and their weights (all, weight 1, by default).
+
+    Parameters
+    ----------
+    name : str
+        Group (or block) name, the key into ``elements`` and ``weights``.
+    count : int
+        Number of elements of the group.
+    elements, weights : Mapping, optional
+        Element subsets and their weights by name (hyper-reduction).
+
+    Raises
+    ------
+    ValueError
+        If an index is out of range or the weights do not match the selection.
+    """
+    if elements is not None and name in elements:
+        selected = np.asarray(elements[name], dtype=np.int64).reshape(-1)
+        if selected.size and (selected.min() < 0 or selected.max() >= count):
+            raise ValueError(f"elements[{name!r}] must lie in [0, {count - 1}]")
+    else:
+        selected = np.arange(count, dtype=np.int64)
+    if weights is not None and name in weights:
+        w = np.asarray(weights[name], dtype=np.float64).reshape(-1)
+        if w.shape != selected.shape:
+            raise ValueError(
+                f"weights[{name!r}] has {w.size} entries, the selection has {selected.size}"
+            )
+    else:
+        w = np.ones(selected.size)
+    return selected, w
 
 
 class Assembler:
@@ -212,22 +251,7 @@ class Assembler:
         elements: Mapping[str, ArrayLike] | None,
         weights: Mapping[str, ArrayLike] | None,
     ) -> tuple[IntArray, FloatArray]:
-        ne = self.n_elements(name)
-        if elements is not None and name in elements:
-            selected = np.asarray(elements[name], dtype=np.int64).reshape(-1)
-            if selected.size and (selected.min() < 0 or selected.max() >= ne):
-                raise ValueError(f"elements[{name!r}] must lie in [0, {ne - 1}]")
-        else:
-            selected = np.arange(ne)
-        if weights is not None and name in weights:
-            w = np.asarray(weights[name], dtype=np.float64).reshape(-1)
-            if w.shape != selected.shape:
-                raise ValueError(
-                    f"weights[{name!r}] has {w.size} entries, the selection has {selected.size}"
-                )
-        else:
-            w = np.ones(selected.size)
-        return selected, w
+        return select_elements(name, self.n_elements(name), elements, weights)
 
     def element_arrays(
         self,
