@@ -6,9 +6,11 @@
     tiremodels tir show FILE               sections and values of a .tir file, in SI units
     tiremodels road plot SPEC --out F.png  plot a road, e.g. trapezoid:height=0.01,...
     tiremodels overview --out DIR          report on the bundled tires and reference roads
+    tiremodels study list                  the bundled studies (DOE or comparison kind)
+    tiremodels study run FILE --out DIR    run a study (file or bundled name), write its report
 
 Errors end the command with a one-line message and exit status 2 (``--debug`` shows the
-traceback). Later issues add ``run`` and ``study``.
+traceback).
 """
 
 from __future__ import annotations
@@ -146,7 +148,7 @@ def _run_cleat(args: argparse.Namespace) -> int:
 
 
 def _study_run(args: argparse.Namespace) -> int:
-    from tiremodels.study import run_study
+    from tiremodels.study import StudyResult, run_study
 
     executor: Literal["serial", "processes", "dask"] = "serial"
     if args.scheduler:
@@ -168,18 +170,26 @@ def _study_run(args: argparse.Namespace) -> int:
         f"wrote {result.report}: {len(result.runs)} runs ({failed} failed); {computed} computed "
         f"in {result.wall_time:.1f} s, {result.reused} reused from {Path(args.out) / 'runs'}"
     )
-    for _, row in result.comparison.iterrows():
-        print(f"  paper: {row['paper']} -> {row['agreement']}")
+    if isinstance(result, StudyResult):
+        for _, row in result.comparison.iterrows():
+            print(f"  paper: {row['paper']} -> {row['agreement']}")
+    else:
+        for _, row in result.expectations.iterrows():
+            print(f"  expect: {row['comparison']} [{row['road']}]: {row['expectation']} -> "
+                  f"{row['verdict']}")  # fmt: skip
     return 0
 
 
 def _study_list(args: argparse.Namespace) -> int:
-    from tiremodels.study import bundled_studies, load_study
+    from tiremodels.study import StudySpec, bundled_studies, load_study
 
     for name, path in bundled_studies().items():
         spec = load_study(path)
-        runs = len(spec.design().runs()) * len(spec.speeds_kph)
-        print(f"{name:<32} {runs:>4} runs  {spec.title}")
+        if isinstance(spec, StudySpec):
+            kind, runs = "doe", len(spec.design().runs()) * len(spec.speeds_kph)
+        else:
+            kind, runs = spec.kind, spec.run_count
+        print(f"{name:<32} {kind:<10} {runs:>4} runs  {spec.title}")
     return 0
 
 
@@ -262,14 +272,15 @@ def _parser() -> argparse.ArgumentParser:
     cleat.add_argument("--integrator", choices=("cvodes", "rk4"), default="cvodes")
     cleat.set_defaults(handler=_run_cleat)
 
-    study = commands.add_parser("study", help="DOE studies").add_subparsers(
+    study = commands.add_parser("study", help="DOE and comparison studies").add_subparsers(
         dest="study_command", metavar="ACTION", required=True
     )
     study_run = study.add_parser(
         "run",
         help="run a study file (or a bundled study by name) and write its report",
-        description="Writes OUT/report.html, OUT/figures/*.png, OUT/tables/*.csv; the run store "
-        "OUT/runs/ lets a rerun skip every finished run.",
+        description="Writes OUT/report.html, OUT/figures/*.png, OUT/tables/*.csv (a comparison "
+        "study also OUT/spectra.csv); the run store OUT/runs/ lets a rerun skip every finished "
+        "run.",
     )
     study_run.add_argument("file", help="study TOML file, or a name from `tiremodels study list`")
     study_run.add_argument("--out", required=True, help="output folder")
@@ -280,7 +291,7 @@ def _parser() -> argparse.ArgumentParser:
         "--retry-failed", action="store_true", help="run again the runs that failed before"
     )
     study_run.set_defaults(handler=_study_run)
-    study_list = study.add_parser("list", help="the bundled studies")
+    study_list = study.add_parser("list", help="the bundled studies, with their kind")
     study_list.set_defaults(handler=_study_list)
 
     overview = commands.add_parser(

@@ -38,6 +38,7 @@ __all__ = [
     "ISO8608_CLASSES",
     "ISO8608_N0",
     "THIRD_OCTAVE_BANDWIDTH",
+    "AveragedRoad",
     "CRGRoad",
     "FlatRoad",
     "ISO8608Road",
@@ -1101,6 +1102,63 @@ _TEXT_KEYS = {"road_class"}
 _BOOLEAN_KEYS = {"relative", "include_reference_line"}
 _PATH_KINDS = {"crg", "csv"}
 _OPTION = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=(.*)$")
+
+
+# --------------------------------------------------------------------------- filters
+
+#: Gauss-Legendre points and weights on [-1/2, 1/2] for :class:`AveragedRoad`.
+_AVERAGE_POINTS, _AVERAGE_WEIGHTS = np.polynomial.legendre.leggauss(12)
+_AVERAGE_POINTS = 0.5 * _AVERAGE_POINTS
+_AVERAGE_WEIGHTS = 0.5 * _AVERAGE_WEIGHTS
+
+
+@dataclass(frozen=True)
+class AveragedRoad(_Plottable):
+    """A road seen through a moving average of length ``width``: ``(1/w) int h ds``.
+
+    A contact discretised with nodes a distance ``d`` apart cannot resolve road features shorter
+    than ``d``; averaging over about that length removes the slope jumps of cleat edges and
+    sampled profiles (the average of a kinked profile has a continuous slope), which penalty
+    contact with slope and curvature terms needs. Wavelengths ``lambda`` are attenuated by
+    ``sinc(w / lambda)``, 1 - (pi w / lambda)^2 / 6 for long ones.
+
+    Parameters
+    ----------
+    road : Road
+        The road to average.
+    width : float
+        Averaging length [m], > 0 (12-point Gauss-Legendre rule over each window).
+    """
+
+    road: Road
+    width: float
+
+    def __post_init__(self) -> None:
+        require_positive("width", self.width, "m")
+
+    def height(self, x: ArrayLike) -> NDArray[np.float64]:
+        """Averaged height [m] at ``x`` [m]."""
+        s = _as_float_array(x)
+        samples = s[..., None] + self.width * _AVERAGE_POINTS
+        heights = np.asarray(self.road.height(samples), dtype=np.float64)
+        result: NDArray[np.float64] = heights @ _AVERAGE_WEIGHTS
+        return result
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """The averaged road's interval shrunk by half the width at both ends [m]."""
+        low, high = self.road.x_range
+        return (low + 0.5 * self.width, high - 0.5 * self.width)
+
+    def describe(self) -> str:
+        """One-line description."""
+        return f"{self.road.describe()}, averaged over {_mm(self.width)}"
+
+    @property
+    def feature_extent(self) -> tuple[float, float]:
+        """The plotting window of the averaged road [m]."""
+        extent = getattr(self.road, "feature_extent", None)
+        return (0.0, 1.0) if extent is None else cast(tuple[float, float], extent)
 
 
 def _spec_error(spec: str, part: str, reason: str) -> ValueError:

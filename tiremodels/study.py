@@ -7,6 +7,9 @@ outer row, speed) as ``model.with_parameters(...).run(rig)`` followed by the res
 through the resumable runner (serial, local processes or a Dask cluster), analyses the responses
 Taguchi's way and writes ``report.html``, ``figures/`` and ``tables/`` into the output folder,
 next to the run store (``runs/``) that makes a rerun skip every finished run.
+
+A file with ``[study] kind = "comparison"`` is a side-by-side comparison of cases instead of a
+DOE (:mod:`tiremodels.comparison`); :func:`load_study` and :func:`run_study` dispatch on the kind.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -45,6 +48,9 @@ from tiremodels.model import TireModel, registered_models
 from tiremodels.report import Report
 from tiremodels.rigs import RoadRun, RoadRunResult
 from tiremodels.road import Road, parse_road_spec
+
+if TYPE_CHECKING:
+    from tiremodels.comparison import ComparisonResult, ComparisonSpec
 
 logger = logging.getLogger(__name__)
 
@@ -143,8 +149,12 @@ def _get(table: Mapping[str, Any], key: str, source: str, kind: type | tuple[typ
     return value
 
 
-def load_study(path: str | os.PathLike[str]) -> StudySpec:
+def load_study(path: str | os.PathLike[str]) -> StudySpec | ComparisonSpec:
     """Read and validate a study file (TOML); a bundled study may be named without a path.
+
+    ``[study] kind`` chooses the kind: absent or ``"doe"``, a Taguchi DOE study
+    (:class:`StudySpec`); ``"comparison"``, a comparison of cases
+    (:class:`tiremodels.comparison.ComparisonSpec`).
 
     Raises
     ------
@@ -167,6 +177,19 @@ def load_study(path: str | os.PathLike[str]) -> StudySpec:
         raise StudyError(f"{source}: not valid TOML: {error}") from error
 
     study = _get(data, "study", source, dict)
+    kind = study.get("kind", "doe")
+    if kind == "comparison":
+        from tiremodels.comparison import parse_comparison
+
+        return parse_comparison(data, file)
+    if kind != "doe":
+        raise _fail(source, "study.kind", f"= {kind!r} must be 'doe' (the default) or 'comparison'")
+    return _doe_study(data, study, file)
+
+
+def _doe_study(data: Mapping[str, Any], study: Mapping[str, Any], file: Path) -> StudySpec:
+    """The DOE study of a parsed file."""
+    source = str(file)
     fidelity = _get(study, "fidelity", f"{source} [study]", str)
     models = registered_models()
     if fidelity not in models:
@@ -663,13 +686,21 @@ def run_study(
     scheduler: str | None = None,
     retry_failed: bool = False,
     progress: bool = True,
-) -> StudyResult:
+) -> StudyResult | ComparisonResult:
     """Run a study file (or a bundled study by name) and write its report into ``out``.
 
     The run store ``out/runs/`` keeps every finished run: a rerun into the same folder computes
-    only what is missing.
+    only what is missing. A comparison study runs through
+    :func:`tiremodels.comparison.run_comparison` and returns its result.
     """
     spec = load_study(path)
+    if not isinstance(spec, StudySpec):
+        from tiremodels.comparison import run_comparison
+
+        return run_comparison(
+            spec, out, executor=executor, workers=workers, scheduler=scheduler,
+            retry_failed=retry_failed, progress=progress,
+        )  # fmt: skip
     design = spec.design()
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)

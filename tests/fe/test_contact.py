@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from functools import cache
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
@@ -309,3 +309,225 @@ def test_friction_opposes_the_slip_relative_to_the_moving_road() -> None:
     static = contact.forces(u, X)  # no velocity: frictionless (static solves)
     assert static.total_force == pytest.approx([0.0, 1e3])
     assert static.velocity_tangent is None
+
+
+# --------------------------------------------------------------------------------------------
+# 5. normal gap by closest-point projection
+# --------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class GaussianBump:
+    """A smooth bump: z = height exp(-(s - centre)^2 / (2 width^2))."""
+
+    height_: float = 0.005
+    width: float = 0.02
+    centre: float = 0.08
+
+    def height(self, x: ArrayLike) -> Vector:
+        s = np.asarray(x, dtype=np.float64)
+        result: Vector = self.height_ * np.exp(-((s - self.centre) ** 2) / (2 * self.width**2))
+        return result
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        return (-math.inf, math.inf)
+
+    def describe(self) -> str:
+        return "Gaussian test bump"
+
+
+@dataclasses.dataclass(frozen=True)
+class CircularBump:
+    """The upper half of a circle: z = sqrt(radius^2 - (s - centre)^2) for |s - centre| < radius."""
+
+    radius: float = 0.05
+    centre: float = 0.3
+
+    def height(self, x: ArrayLike) -> Vector:
+        s = np.asarray(x, dtype=np.float64)
+        result: Vector = np.sqrt(np.maximum(self.radius**2 - (s - self.centre) ** 2, 0.0))
+        return result
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        return (self.centre - self.radius, self.centre + self.radius)
+
+    def describe(self) -> str:
+        return "circular test bump"
+
+
+def normal_contact(road: object, nodes: ArrayLike, **options: Any) -> RoadContact:
+    return RoadContact(road=road, nodes=nodes, gap="normal", **options)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("road", [WavyRoad(), GaussianBump()], ids=["sine", "bump"])
+@pytest.mark.parametrize("friction", [0.0, 0.8], ids=["frictionless", "friction"])
+def test_normal_gap_tangent_is_the_finite_difference_jacobian(
+    road: object, friction: float
+) -> None:
+    X, u, velocity, bottom = strip_with_mixed_contact(road)
+    contact = normal_contact(
+        road,
+        bottom,
+        penalty=1e9,
+        speed=0.01,
+        start=0.02,
+        friction=friction,
+        slip_regularisation=0.05,
+    )
+    time = 0.4
+    state = contact.forces(u, X, time, velocity)
+    assert 0 < state.active.sum() < bottom.size
+    analytic = state.tangent.toarray()
+    numeric = finite_difference_jacobian(contact, u, X, time, velocity, 1e-8)
+    assert np.max(np.abs(analytic - numeric)) / np.max(np.abs(analytic)) < 1e-5
+    if friction == 0.0:  # the Hessian of the penalty energy
+        assert np.allclose(analytic, analytic.T, rtol=0.0, atol=1e-9 * np.max(np.abs(analytic)))
+        return
+    assert state.velocity_tangent is not None
+    node = bottom[np.flatnonzero(state.active)[0]]
+    dv = 1e-6
+    for dof in (2 * node, 2 * node + 1):  # friction acts along the road tangent: a 2x2 block
+        e = np.zeros(u.size)
+        e[dof] = dv
+        plus = contact.forces(u, X, time, velocity + e).residual
+        minus = contact.forces(u, X, time, velocity - e).residual
+        column = state.velocity_tangent.toarray()[:, dof]
+        assert np.allclose((plus - minus) / (2 * dv), column, rtol=1e-6, atol=1e-6)
+
+
+def test_normal_gap_force_is_the_gradient_of_the_penalty_energy() -> None:
+    X, u, _, bottom = strip_with_mixed_contact(WavyRoad())
+    contact = normal_contact(WavyRoad(), bottom, penalty=1e9, speed=0.01, start=0.02)
+    time, step = 0.4, 1e-8
+    stiffness = contact.node_stiffness(X)
+
+    def energy(v: Vector) -> float:
+        gaps = contact.gaps(X + v.reshape(-1, 2), time)
+        return 0.5 * float(stiffness @ np.maximum(-gaps, 0.0) ** 2)
+
+    gradient = np.array(
+        [(energy(u + step * e) - energy(u - step * e)) / (2 * step) for e in np.eye(u.size)]
+    )
+    residual = contact.forces(u, X, time).residual
+    assert np.allclose(gradient, residual, rtol=1e-6, atol=1e-6 * np.max(np.abs(residual)))
+
+
+def test_normal_gap_equals_the_vertical_gap_on_a_flat_road() -> None:
+    X, u, velocity, bottom = strip_with_mixed_contact(FlatRoad(0.003))
+    options: dict[str, Any] = {"penalty": 1e9, "speed": 0.01, "start": 0.02, "friction": 0.8}
+    vertical = RoadContact(road=FlatRoad(0.003), nodes=bottom, **options)
+    normal = dataclasses.replace(vertical, gap="normal")
+    a, b = vertical.forces(u, X, 0.4, velocity), normal.forces(u, X, 0.4, velocity)
+    assert np.array_equal(a.gaps, b.gaps)
+    assert np.array_equal(a.normal_forces, b.normal_forces)
+    assert np.allclose(a.residual, b.residual, rtol=1e-14, atol=0.0)
+    assert np.allclose(a.tangent.toarray(), b.tangent.toarray(), rtol=1e-14, atol=0.0)
+    assert a.velocity_tangent is not None and b.velocity_tangent is not None
+    assert np.allclose(a.velocity_tangent.toarray(), b.velocity_tangent.toarray(), rtol=1e-14)
+    assert np.array_equal(vertical.gaps(X + u.reshape(-1, 2)), normal.gaps(X + u.reshape(-1, 2)))
+
+
+def test_normal_gap_is_the_vertical_gap_times_cos_on_a_constant_slope() -> None:
+    slope = 0.3
+    road = WavyRoad(amplitude=0.0, slope=slope)
+    x = np.linspace(-0.05, 0.05, 11)
+    clearance = np.linspace(-4e-3, 4e-3, 11)
+    speed, start, offset, time = 2.0, 0.1, -0.01, 0.05
+    positions = np.stack([x, road.height(x + speed * time + start) + offset + clearance], axis=1)
+    options: dict[str, Any] = {
+        "penalty": 1.0,
+        "speed": speed,
+        "start": start,
+        "road_offset": offset,
+    }
+    vertical = RoadContact(road=road, nodes=np.arange(x.size), **options).gaps(positions, time)
+    normal = normal_contact(road, np.arange(x.size), **options).gaps(positions, time)
+    assert vertical == pytest.approx(clearance, abs=1e-15)
+    assert normal == pytest.approx(vertical / math.sqrt(1 + slope**2), rel=1e-10, abs=1e-15)
+
+
+def test_normal_gap_is_the_distance_to_a_circular_bump_minus_its_radius() -> None:
+    bump = CircularBump(radius=0.05, centre=0.3)
+    speed, start, offset, time = 5.0, 0.1, -0.02, 0.03
+    centre = np.array([bump.centre - speed * time - start, offset])  # spatial [m]
+    angle = np.radians(np.linspace(-50.0, 50.0, 9))
+    distance = np.tile([bump.radius - 2e-3, bump.radius + 2e-3], angle.size)  # from the centre
+    angle = np.repeat(angle, 2)
+    radial = np.stack([np.sin(angle), np.cos(angle)], axis=1)
+    positions = centre + distance[:, None] * radial
+    contact = normal_contact(
+        bump,
+        np.arange(angle.size),
+        penalty=1e6,
+        penalty_kind="per_node",
+        speed=speed,
+        start=start,
+        road_offset=offset,
+    )
+    gaps = contact.gaps(positions, time)
+    assert gaps == pytest.approx(distance - bump.radius, rel=1e-9, abs=1e-12)
+    # d2g/dx2 = t t^T / rho (e radial, t normal to it): K = c e e^T + c g t t^T / rho
+    state = contact.forces(np.zeros(positions.size), positions, time)
+    tangential = np.stack([radial[:, 1], -radial[:, 0]], axis=1)
+    f_n = 1e6 * np.maximum(-gaps, 0.0)
+    expected = 1e6 * (gaps < 0)[:, None, None] * np.einsum("ni,nj->nij", radial, radial)
+    expected -= (f_n / distance)[:, None, None] * np.einsum("ni,nj->nij", tangential, tangential)
+    blocks = state.tangent.toarray().reshape(angle.size, 2, angle.size, 2)
+    diagonal = blocks[np.arange(angle.size), :, np.arange(angle.size), :]
+    assert np.allclose(diagonal, expected, rtol=1e-6, atol=1e-6)
+    # the force on the tire pushes it out along the radius (the slope is a central difference)
+    assert np.allclose(-state.residual.reshape(-1, 2), f_n[:, None] * radial, rtol=1e-6, atol=1e-6)
+
+
+def test_normal_gap_contact_force_acts_along_the_road_normal_on_a_slope() -> None:
+    slope, depth, penalty, thickness = 0.25, 1e-3, 2e9, 0.05
+    road = WavyRoad(amplitude=0.0, slope=slope)
+    mesh = rectangle(0.2, 0.01, 20, 1)
+    X = np.asarray(mesh.nodes)
+    bottom = np.asarray(mesh.node_sets["bottom"])
+    u = np.zeros(mesh.n_dofs)
+    u[2 * bottom + 1] = road.height(X[bottom, 0]) - depth  # every node 1 mm below the road
+    contact = normal_contact(road, bottom, penalty=penalty, thickness=thickness)
+    state = contact.forces(u, X)
+    normal = np.array([-slope, 1.0]) / math.sqrt(1 + slope**2)
+    # f_n = k_p |g| L b with the normal penetration |g| = depth cos(angle)
+    expected = penalty * thickness * 0.2 * depth / math.sqrt(1 + slope**2)
+    assert state.total_force == pytest.approx(expected * normal, rel=1e-9)
+    assert float(state.normal_forces.sum()) == pytest.approx(expected, rel=1e-9)
+    # sliding forward over the road: friction along the road tangent, against the slip
+    mu, speed = 0.6, 3.0
+    sliding = dataclasses.replace(contact, friction=mu, speed=speed, slip_regularisation=1e-3)
+    velocity = np.zeros(mesh.n_dofs)
+    velocity[0::2] = -speed + 0.5  # 0.5 m/s faster than the road along x
+    state = sliding.forces(u, X, velocity=velocity)
+    tangent = np.array([1.0, slope]) / math.sqrt(1 + slope**2)
+    assert float(state.total_force @ normal) == pytest.approx(expected, rel=1e-9)
+    assert float(state.total_force @ tangent) == pytest.approx(-mu * expected, rel=1e-9)
+    assert state.friction_forces == pytest.approx(-mu * state.normal_forces, rel=1e-9)
+
+
+def test_normal_gap_projects_onto_the_corners_of_a_cleat() -> None:
+    cleat = TrapezoidCleat(height=0.01, top_length=0.02, ramp_length=0.01, start=0.5)
+    foot, top = np.array([0.5, 0.0]), np.array([0.51, 0.01])  # concave and convex corners
+    # the fans between the two face normals, where the closest point is the corner itself
+    fan = np.radians([10.0, 20.0, 30.0, 40.0])  # from the flat face's normal towards the ramp's
+    inside = foot + 1e-3 * np.stack([np.sin(fan), -np.cos(fan)], axis=1)  # penetrating
+    outside = top + 1e-3 * np.stack([-np.sin(fan), np.cos(fan)], axis=1)  # clear
+    ramp = np.array([[0.505, 0.005 - 1e-3], [0.505, 0.005 + 1e-3]])  # straight 45 degree flank
+    positions = np.concatenate([inside, outside, ramp])
+    contact = normal_contact(cleat, np.arange(positions.shape[0]), penalty=1.0)
+    gaps = contact.gaps(positions)
+    assert np.all(np.isfinite(gaps))
+    tolerance = contact.slope_step  # the corner is rounded over 2 slope_step
+    assert gaps[:4] == pytest.approx(-np.linalg.norm(inside - foot, axis=1), abs=tolerance)
+    assert gaps[4:8] == pytest.approx(np.linalg.norm(outside - top, axis=1), abs=tolerance)
+    assert gaps[8:] == pytest.approx([-1e-3 / math.sqrt(2), 1e-3 / math.sqrt(2)], rel=1e-9)
+    vertical = RoadContact(road=cleat, nodes=np.arange(positions.shape[0]), penalty=1.0)
+    assert np.all(np.abs(gaps) <= np.abs(vertical.gaps(positions)) + 1e-15)
+
+
+def test_invalid_gap_names_the_field() -> None:
+    with pytest.raises(ValueError, match="gap"):
+        RoadContact(road=FlatRoad(), nodes=[0], penalty=1.0, gap="closest")  # type: ignore[arg-type]

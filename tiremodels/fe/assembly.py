@@ -22,7 +22,9 @@ from tiremodels._validation import require_choice, require_positive
 from tiremodels.fe.elements import (
     ElementArrays,
     Formulation,
+    line2_inflated_membrane,
     line2_pressure,
+    line2_spring,
     line2_truss,
     quad4_internal,
     quad4_mass,
@@ -34,9 +36,15 @@ __all__ = ["Assembled", "Assembler", "ElementGroup", "GroupKind", "select_elemen
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-GroupKind = Literal["solid", "truss", "pressure"]
+GroupKind = Literal["solid", "truss", "pressure", "spring", "membrane"]
 
-_BLOCK_KIND_OF_GROUP = {"solid": "quad4", "truss": "line2", "pressure": "line2"}
+_BLOCK_KIND_OF_GROUP = {
+    "solid": "quad4",
+    "truss": "line2",
+    "pressure": "line2",
+    "spring": "line2",
+    "membrane": "line2",
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,11 +57,15 @@ class ElementGroup:
         Group name, the key of ``elements`` and ``weights`` in :meth:`Assembler.assemble`.
     block : str
         Mesh block the group acts on.
-    kind : {"solid", "truss", "pressure"}
+    kind : {"solid", "truss", "pressure", "spring", "membrane"}
         ``"solid"``: :func:`~tiremodels.fe.elements.quad4_internal` on a quad4 block (needs
         ``material``); ``"truss"``: :func:`~tiremodels.fe.elements.line2_truss` on a line2 block
         (needs ``axial_stiffness``); ``"pressure"``: follower
-        :func:`~tiremodels.fe.elements.line2_pressure` on a line2 block (needs ``pressure``).
+        :func:`~tiremodels.fe.elements.line2_pressure` on a line2 block (needs ``pressure``);
+        ``"spring"``: linear :func:`~tiremodels.fe.elements.line2_spring` (needs
+        ``axial_stiffness`` and ``transverse_stiffness``); ``"membrane"``: inflated sidewall
+        strips :func:`~tiremodels.fe.elements.line2_inflated_membrane` (needs ``pressure``,
+        ``arc_length`` and ``depth``; ``offset`` optional).
     material : Material, optional
         Solid material.
     thickness : float
@@ -67,6 +79,14 @@ class ElementGroup:
         segment.
     formulation : {"fbar", "full"}
         Solid formulation.
+    transverse_stiffness : float or array_like, optional
+        Spring rate across the element [N/m] (spring groups; ``axial_stiffness`` is along it).
+    arc_length : float or array_like, optional
+        Membrane meridian length [m] (membrane groups).
+    depth : float or array_like, optional
+        Circumferential membrane length per element [m] (membrane groups).
+    offset : float or array_like
+        Out-of-plane offset of the membrane ends [m] (membrane groups).
     """
 
     name: str
@@ -78,16 +98,25 @@ class ElementGroup:
     prestrain: float | FloatArray = 0.0
     pressure: float | FloatArray | None = None
     formulation: Formulation = "fbar"
+    transverse_stiffness: float | FloatArray | None = None
+    arc_length: float | FloatArray | None = None
+    depth: float | FloatArray | None = None
+    offset: float | FloatArray = 0.0
 
     def __post_init__(self) -> None:
         require_choice("kind", self.kind, _BLOCK_KIND_OF_GROUP)
         require_choice("formulation", self.formulation, ("full", "fbar"))
         require_positive("thickness", self.thickness, "m")
-        needed = {"solid": "material", "truss": "axial_stiffness", "pressure": "pressure"}[
-            self.kind
-        ]
-        if getattr(self, needed) is None:
-            raise ValueError(f"group {self.name!r} of kind {self.kind!r} needs {needed}")
+        needed = {
+            "solid": ("material",),
+            "truss": ("axial_stiffness",),
+            "pressure": ("pressure",),
+            "spring": ("axial_stiffness", "transverse_stiffness"),
+            "membrane": ("pressure", "arc_length", "depth"),
+        }[self.kind]
+        for name in needed:
+            if getattr(self, name) is None:
+                raise ValueError(f"group {self.name!r} of kind {self.kind!r} needs {name}")
 
 
 class Assembled(NamedTuple):
@@ -100,7 +129,8 @@ class Assembled(NamedTuple):
     tangent : scipy.sparse.csr_matrix or None
         d residual / d u [N/m] on the fixed pattern of all groups (unselected entries are 0).
     energy : float
-        Weighted stored energy of the solid and truss groups [J] (follower pressure has none).
+        Weighted stored energy of the solid, truss, spring and membrane groups [J] (follower
+        pressure has none; the membrane energy is minus the pressure work).
     """
 
     residual: FloatArray
@@ -302,7 +332,27 @@ class Assembler:
                 _take(g.prestrain, selected),
                 tangent=tangent,
             )
+        if g.kind == "spring":
+            assert g.axial_stiffness is not None and g.transverse_stiffness is not None
+            return line2_spring(
+                coords,
+                ue,
+                _take(g.axial_stiffness, selected),
+                _take(g.transverse_stiffness, selected),
+                tangent=tangent,
+            )
         assert g.pressure is not None
+        if g.kind == "membrane":
+            assert g.arc_length is not None and g.depth is not None
+            return line2_inflated_membrane(
+                coords,
+                ue,
+                _take(g.pressure, selected),
+                _take(g.arc_length, selected),
+                _take(g.depth, selected),
+                _take(g.offset, selected),
+                tangent=tangent,
+            )
         residual, K = line2_pressure(coords, ue, _take(g.pressure, selected), g.thickness)
         return ElementArrays(residual, K if tangent else None, np.zeros(selected.size))
 
@@ -361,7 +411,8 @@ class Assembler:
     ) -> sp.csr_matrix:
         """Consistent mass matrix of the solid groups [kg], with the same subset rules.
 
-        Truss and pressure groups carry no mass (rebar mass belongs in the rubber density).
+        Line groups (truss, pressure, spring, membrane) carry no mass (rebar mass belongs in the
+        rubber density).
 
         Parameters
         ----------
@@ -408,7 +459,8 @@ def _check_group(mesh: Mesh, group: ElementGroup) -> None:
             f"block {group.block!r} is {mesh.block_kinds[group.block]}"
         )
     ne = mesh.blocks[group.block].shape[0]
-    for field in ("axial_stiffness", "prestrain", "pressure"):
+    fields = ("axial_stiffness", "prestrain", "pressure", "transverse_stiffness")
+    for field in (*fields, "arc_length", "depth", "offset"):
         value = getattr(group, field)
         if value is not None and np.ndim(value) != 0 and np.shape(value) != (ne,):
             raise ValueError(

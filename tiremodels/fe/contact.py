@@ -8,12 +8,15 @@ with ``h`` any :class:`~tiremodels.road.Road`. Every candidate node ``i`` at the
 
     g_i = z_i - h(x_i + V t + x0) - road_offset          (> 0 open, < 0 penetrating)
 
-and carries the penalty normal force ``f_n,i = k_p <-g_i> L_i b`` [N] with the tributary length
+(``gap="vertical"``, the default) or, with ``gap="normal"``, the signed distance to the road
+curve found by closest-point projection (see :meth:`RoadContact.gaps`). The node carries the
+penalty normal force ``f_n,i = k_p <-g_i> L_i b`` [N] with the tributary length
 ``L_i`` [m] of the node along the reference surface and the out-of-plane thickness ``b`` [m]. The
 residual contribution (``residual = internal - external``, as in
 :mod:`tiremodels.fe.assembly`) is the gradient of the penalty energy
 ``Pi_c = 1/2 sum_i k_p L_i b <-g_i>^2``, so the tangent is symmetric and includes the road slope
-and curvature. Optional regularised Coulomb friction acts along x. Wheel plane: x forward, z up
+and curvature. Optional regularised Coulomb friction acts along x (vertical gap) or along the road
+tangent at the projection point (normal gap). Wheel plane: x forward, z up
 (ISO-W), SI units; a positive vertical contact force ``F_z`` pushes the tire up (pressing).
 Equations: ``docs/theory/fe_contact.md``.
 """
@@ -38,6 +41,7 @@ from tiremodels.road import Road
 
 __all__ = [
     "ContactState",
+    "GapKind",
     "PenaltyKind",
     "RoadContact",
     "contact_length",
@@ -48,6 +52,27 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 PenaltyKind = Literal["per_length", "per_node"]
+GapKind = Literal["vertical", "normal"]
+
+#: Iteration cap of the closest-point projection; smooth roads need 2-4 iterations, a kink of a
+#: piecewise-linear road about 30 (bisection of a bracket of width 2 |g_vertical|).
+_PROJECTION_MAX_ITERATIONS = 60
+#: Projection step [m] per (1 m + |s|) below which a node counts as converged. That last step is
+#: still taken and the road evaluated there, so a Newton iterate ends ~(1e-10 m)^2 / R from s*.
+_PROJECTION_TOLERANCE = 1e-10
+#: Floor of ``1 - kappa g`` in the normal-gap tangent (reached only at a focal point of the road,
+#: where the closest point is not unique).
+_MIN_FOCAL_FACTOR = 1e-9
+
+
+class _Projection(NamedTuple):
+    """Closest points of the candidate nodes on the road curve (all arrays per candidate)."""
+
+    coordinate: FloatArray  # road coordinate s* of the closest point [m]
+    height: FloatArray  # h(s*) + road_offset [m]
+    slope: FloatArray  # h'(s*) [-]
+    curvature: FloatArray  # h''(s*) [1/m]
+    gaps: FloatArray  # signed normal distance [m], < 0 penetrating
 
 
 class ContactState(NamedTuple):
@@ -61,15 +86,19 @@ class ContactState(NamedTuple):
         ``d residual / d u`` at fixed velocity [N/m] (normal part symmetric; friction adds an
         unsymmetric row). Its pattern holds the 2x2 block of every candidate node, active or not.
     velocity_tangent : scipy.sparse.csr_matrix or None
-        ``d residual / d velocity`` [N s/m] of the friction force (None without friction).
+        ``d residual / d velocity`` [N s/m] of the friction force (None without friction): the
+        x-x entry of each node (vertical gap) or its 2x2 block (normal gap).
     gaps : ndarray, shape (n_candidates,)
-        Vertical gaps ``g_i`` [m] of the candidate nodes (< 0 penetrating).
+        Gaps ``g_i`` [m] of the candidate nodes (< 0 penetrating): vertical or normal, as chosen
+        by :attr:`RoadContact.gap`.
     active : ndarray of bool, shape (n_candidates,)
         ``g_i < 0``.
     normal_forces : ndarray, shape (n_candidates,)
-        ``f_n,i = k_p <-g_i> L_i b`` [N], >= 0 (the vertical component of the node's normal force).
+        ``f_n,i = k_p <-g_i> L_i b`` [N], >= 0: the vertical component of the node's normal force
+        (vertical gap) or its magnitude along the unit road normal (normal gap).
     friction_forces : ndarray, shape (n_candidates,)
-        Tangential (x) friction force on each node [N] (0 without friction).
+        Friction force on each node [N] (0 without friction): its x component (vertical gap) or
+        its component along the unit road tangent ``(1, h') / sqrt(1 + h'^2)`` (normal gap).
     total_force : ndarray, shape (2,)
         Sum of the contact forces on the tire, ``(F_x, F_z)`` [N]; ``F_z > 0`` presses the tire up.
     """
@@ -244,13 +273,28 @@ class RoadContact:
         Step ``delta`` [m] of the central differences that give the road slope ``h'`` and
         curvature ``h''`` from ``road.height`` (the :class:`~tiremodels.road.Road` protocol has no
         derivative). At kinks of piecewise-linear roads the slope is the average of both sides.
+    gap : {"vertical", "normal"}
+        Gap measure. ``"vertical"`` (default): ``g = z - h(s) - road_offset`` at the road point
+        under the node. ``"normal"``: the signed distance from the node to the road curve by
+        closest-point projection (:meth:`gaps`), with friction along the road tangent.
+    penalty_smoothing : float
+        Penetration ``s`` >= 0 [m] over which the penalty force is blended in quadratically
+        (C1 law, see :meth:`_penalty`); 0 (default): the plain ``k_p <-g>``.
 
     Notes
     -----
-    The gap is the vertical distance to the road; for a road slope ``h'`` it equals the normal
-    gap times ``sqrt(1 + h'^2)``, i.e. the normal gap to first order in the slope. The force is
-    the gradient of the penalty energy, so it acts along the (unnormalised) road normal
-    ``(-h', 1)``: its vertical component is ``f_n`` and its x component ``-h' f_n``.
+    Vertical gap: for a road slope ``h'`` it equals the normal gap times ``sqrt(1 + h'^2)``, i.e.
+    the normal gap to first order in the slope. The force is the gradient of the penalty energy,
+    so it acts along the (unnormalised) road normal ``(-h', 1)``: its vertical component is
+    ``f_n`` and its x component ``-h' f_n``.
+
+    Normal gap: with the unit normal ``n = (-h', 1) / J`` and tangent ``t = (1, h') / J``,
+    ``J = sqrt(1 + h'^2)``, and the signed curvature ``kappa = h'' / J^3`` [1/m] at the closest
+    point, ``dg/dx = n`` and ``d2g/dx2 = -kappa / (1 - kappa g) t t^T``; the force on the tire is
+    ``f_n n`` and the tangent ``c H n n^T + f_n kappa / (1 - kappa g) t t^T`` (``c`` the node
+    stiffness, ``H = 1`` when active). Friction acts along ``t`` with the slip velocity
+    ``t . (v + (V, 0))``. Equations: ``docs/theory/fe_contact.md``, section 5.
+
     ``nodes`` and ``segments`` are stored as read-only int arrays; instances compare by identity
     (use :func:`dataclasses.replace` to move the road, e.g. ``road_offset`` in a load ramp).
     """
@@ -267,6 +311,8 @@ class RoadContact:
     segments: ArrayLike | None = None
     penalty_kind: PenaltyKind = "per_length"
     slope_step: float = 1e-5
+    penalty_smoothing: float = 0.0
+    gap: GapKind = "vertical"
     _ids: IntArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -297,6 +343,8 @@ class RoadContact:
         require_positive("thickness", self.thickness, "m")
         require_choice("penalty_kind", self.penalty_kind, ("per_length", "per_node"))
         require_positive("slope_step", self.slope_step, "m")
+        require_non_negative("penalty_smoothing", self.penalty_smoothing, "m")
+        require_choice("gap", self.gap, ("vertical", "normal"))
 
     # ---------------------------------------------------------------- kinematics
 
@@ -310,7 +358,10 @@ class RoadContact:
 
     def _profile(self, x: FloatArray, time: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Surface height [m], slope h' [-] and curvature h'' [1/m] under spatial x."""
-        s = self.road_coordinate(x, time)
+        return self._road_profile(self.road_coordinate(x, time))
+
+    def _road_profile(self, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Surface height ``h + road_offset`` [m], h' [-] and h'' [1/m] at road coordinates s."""
         d = self.slope_step
         h0 = self.road.height(s)
         hp = self.road.height(s + d)
@@ -318,7 +369,18 @@ class RoadContact:
         return h0 + self.road_offset, (hp - hm) / (2.0 * d), (hp - 2.0 * h0 + hm) / d**2
 
     def gaps(self, positions: ArrayLike, time: float = 0.0) -> FloatArray:
-        """Vertical gaps of the candidate nodes [m].
+        """Gaps of the candidate nodes [m], vertical or normal as chosen by :attr:`gap`.
+
+        The normal gap is the signed distance from the node ``p = (x, z)`` to the road curve
+        ``r(s) = (s - V t - x0, h(s) + road_offset)`` at its closest point ``s*``, found from
+        ``F(s) = (p - r(s)) . r'(s) = 0`` by Newton's method safeguarded by bisection, starting
+        at the vertical foot point ``s0 = x + V t + x0`` inside the bracket
+        ``|s - s0| <= |g_vertical|`` (the closest point cannot be farther). Slopes are central
+        differences, so a kink of a piecewise-linear road is a corner rounded over
+        ``2 slope_step`` and a node facing it projects onto the corner. The gap is
+        ``g = n . (p - r(s*))`` with the unit normal ``n = (-h', 1) / sqrt(1 + h'^2)``: negative
+        below the road. The projection is local (the nearest point near the vertical foot); it is
+        unique while ``|g|`` is below the road's radius of curvature.
 
         Parameters
         ----------
@@ -330,10 +392,71 @@ class RoadContact:
         Returns
         -------
         ndarray, shape (n_candidates,)
-            ``g_i = z_i - h(x_i + V t + x0) - road_offset`` [m]; < 0 penetrating.
+            Vertical ``g_i = z_i - h(x_i + V t + x0) - road_offset`` or normal gaps [m]; < 0
+            penetrating.
         """
         current = self._candidate_positions(positions)
+        if self.gap == "normal":
+            return self._project(current, time).gaps
         return current[:, 1] - self.surface(current[:, 0], time)
+
+    def _project(self, current: FloatArray, time: float) -> _Projection:
+        """Closest points of the nodes at ``current`` (shape (n, 2), [m]) on the road curve."""
+        x, z = current[:, 0], current[:, 1]
+        shift = self.speed * float(time) + self.start  # road coordinate under x = 0 [m]
+        s = self.road_coordinate(x, time)  # start: the vertical foot point
+        height, slope, curvature = (np.empty_like(s) for _ in range(3))
+        lower, upper = np.empty_like(s), np.empty_like(s)
+        step_before_last = np.full_like(s, math.inf)
+        last_step = np.full_like(s, math.inf)
+        pending = np.arange(s.size)
+        for iteration in range(_PROJECTION_MAX_ITERATIONS):
+            here = s[pending]
+            h, hp, hpp = self._road_profile(here)
+            height[pending], slope[pending], curvature[pending] = h, hp, hpp
+            dx = x[pending] - (here - shift)  # node minus road point [m]
+            dz = z[pending] - h
+            if iteration == 0:
+                reach = np.abs(dz)  # the vertical foot is |g_vertical| away
+                lower[pending], upper[pending] = here - reach, here + reach
+            stationarity = dx + dz * hp  # F = (p - r) . r' [m]; F > 0: s* lies ahead
+            convexity = 1.0 + hp**2 - dz * hpp  # -dF/ds = d2(|p - r|^2 / 2)/ds2 [-]
+            lo = np.where(stationarity > 0.0, here, lower[pending])
+            hi = np.where(stationarity < 0.0, here, upper[pending])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                newton = stationarity / convexity
+            tolerance = _PROJECTION_TOLERANCE * (1.0 + np.abs(here))
+            # Newton if converged, or if it stays inside the bracket and halves the step before
+            # last (rtsafe); else bisect (kinks, where F jumps, or a concave distance function)
+            use_newton = (convexity > 0.0) & (
+                (np.abs(newton) <= tolerance)
+                | (
+                    (here + newton > lo)
+                    & (here + newton < hi)
+                    & (np.abs(newton) <= 0.5 * np.abs(step_before_last[pending]))
+                )
+            )
+            step = np.where(use_newton, newton, 0.5 * (lo + hi) - here)
+            step = np.where(stationarity == 0.0, 0.0, step)
+            done = (np.abs(step) <= tolerance) | (hi - lo <= tolerance)
+            if iteration == _PROJECTION_MAX_ITERATIONS - 1:
+                done[:] = True
+            lower[pending], upper[pending] = lo, hi
+            step_before_last[pending] = last_step[pending]
+            last_step[pending] = step
+            s[pending] = here + step
+            moved = pending[done & (step != 0.0)]
+            if moved.size:
+                # take the last (small) step too and evaluate the road there, so that s*, the
+                # profile and the gap belong together (Newton: the error is that step squared)
+                h, hp, hpp = self._road_profile(s[moved])
+                height[moved], slope[moved], curvature[moved] = h, hp, hpp
+            pending = pending[~done]
+            if pending.size == 0:
+                break
+        jacobian = np.sqrt(1.0 + slope**2)  # |r'(s*)|
+        gaps = ((z - height) - (x - (s - shift)) * slope) / jacobian
+        return _Projection(s, height, slope, curvature, gaps)
 
     def tributary(self, reference_nodes: ArrayLike) -> FloatArray:
         """Tributary lengths ``L_i`` [m] of the candidates (see :func:`tributary_lengths`)."""
@@ -378,8 +501,9 @@ class RoadContact:
         velocity : array_like, shape (n_dofs,), optional
             Material velocity of the nodes in the spatial frame [m/s] (for the ALE mesh: the
             rigid-rotation velocity plus the deformation rate). Needed for friction only: the slip
-            velocity is ``v_x + V`` (node minus road, the road moves at ``-V``). Without it the
-            friction force is skipped (static solves).
+            velocity is ``v_x + V`` (node minus road, the road moves at ``-V``), with the normal
+            gap its component ``t . (v_x + V, v_z)`` along the unit road tangent ``t``. Without
+            it the friction force is skipped (static solves).
 
         Returns
         -------
@@ -395,12 +519,20 @@ class RoadContact:
             raise ValueError(f"u has shape {disp.shape}, expected ({n_dofs},)")
         ids = self._ids
         current = self._candidate_positions(X) + disp.reshape(-1, 2)[ids]
+        stiffness = self.node_stiffness(X)
+        node_velocity: FloatArray | None = None
+        if self.friction > 0.0 and velocity is not None:
+            vel = np.asarray(velocity, dtype=np.float64).reshape(-1)
+            if vel.shape != (n_dofs,):
+                raise ValueError(f"velocity has shape {vel.shape}, expected ({n_dofs},)")
+            node_velocity = vel.reshape(-1, 2)[ids]
+        if self.gap == "normal":
+            return self._normal_gap_state(current, time, stiffness, node_velocity, n_dofs)
+
         surface, slope, curvature = self._profile(current[:, 0], time)
         gaps = current[:, 1] - surface
-        active = gaps < 0.0
-        stiffness = self.node_stiffness(X)
-        normal = stiffness * np.maximum(-gaps, 0.0)
-        on = active.astype(np.float64)
+        depth, on = self._penalty(gaps)
+        normal = stiffness * depth
 
         # normal part: r = -f_n (-h', 1) ; K = c H grad g grad g^T + f_n h'' e_x e_x^T
         r_x = normal * slope
@@ -412,11 +544,8 @@ class RoadContact:
 
         friction = np.zeros(ids.size)
         velocity_tangent: sp.csr_matrix | None = None
-        if self.friction > 0.0 and velocity is not None:
-            vel = np.asarray(velocity, dtype=np.float64).reshape(-1)
-            if vel.shape != (n_dofs,):
-                raise ValueError(f"velocity has shape {vel.shape}, expected ({n_dofs},)")
-            slip = vel.reshape(-1, 2)[ids, 0] + self.speed
+        if node_velocity is not None:
+            slip = node_velocity[:, 0] + self.speed
             shape = np.tanh(slip / self.slip_regularisation)
             friction = -self.friction * normal * shape
             r_x = r_x - friction
@@ -426,20 +555,112 @@ class RoadContact:
             dr_dv = self.friction * normal * (1.0 - shape**2) / self.slip_regularisation
             velocity_tangent = sp.csr_matrix((dr_dv, (2 * ids, 2 * ids)), shape=(n_dofs, n_dofs))
 
+        return self._state(
+            n_dofs,
+            np.stack([r_x, r_z], axis=1),
+            np.stack([np.stack([k_xx, k_xz], axis=1), np.stack([k_zx, k_zz], axis=1)], axis=1),
+            velocity_tangent,
+            gaps,
+            normal,
+            friction,
+        )
+
+    def _normal_gap_state(
+        self,
+        current: FloatArray,
+        time: float,
+        stiffness: FloatArray,
+        node_velocity: FloatArray | None,
+        n_dofs: int,
+    ) -> ContactState:
+        """:meth:`forces` with the normal gap (``docs/theory/fe_contact.md``, section 5)."""
+        foot = self._project(current, time)
+        gaps = foot.gaps
+        depth, on = self._penalty(gaps)
+        normal = stiffness * depth  # f_n, along the unit normal [N]
+        jacobian = np.sqrt(1.0 + foot.slope**2)
+        unit_normal = np.stack([-foot.slope, np.ones_like(foot.slope)], axis=1) / jacobian[:, None]
+        unit_tangent = np.stack([np.ones_like(foot.slope), foot.slope], axis=1) / jacobian[:, None]
+        kappa = foot.curvature / jacobian**3  # signed curvature [1/m]
+        # d2g/dx2 = -beta t t^T; 1 - kappa g > 0 at every closest point (a distance minimum)
+        beta = kappa / np.maximum(1.0 - kappa * gaps, _MIN_FOCAL_FACTOR)
+        nn = np.einsum("ni,nj->nij", unit_normal, unit_normal)
+        tt = np.einsum("ni,nj->nij", unit_tangent, unit_tangent)
+
+        # r = -f_n n ; K = c H n n^T + f_n beta t t^T
+        residual = -normal[:, None] * unit_normal
+        tangent = (stiffness * on)[:, None, None] * nn + (normal * beta)[:, None, None] * tt
+
+        friction = np.zeros(gaps.size)
+        velocity_tangent: sp.csr_matrix | None = None
+        if node_velocity is not None:
+            relative = node_velocity + np.array([self.speed, 0.0])  # node minus road point [m/s]
+            slip = np.einsum("ni,ni->n", unit_tangent, relative)
+            shape = np.tanh(slip / self.slip_regularisation)
+            d_shape = (1.0 - shape**2) / self.slip_regularisation  # [s/m]
+            mu = self.friction
+            friction = -mu * normal * shape  # along t [N]
+            residual = residual - friction[:, None] * unit_tangent
+            # d(mu f_n S t)/dx: f_n via g, t and the slip via dt/dx = beta n t^T
+            tn = np.einsum("ni,nj->nij", unit_tangent, unit_normal)
+            approach = np.einsum("ni,ni->n", unit_normal, relative)  # (v - v_road) . n [m/s]
+            tangent = tangent + (
+                (-mu * shape * stiffness * on)[:, None, None] * tn
+                + (mu * normal * shape * beta)[:, None, None] * tn.transpose(0, 2, 1)
+                + (mu * normal * d_shape * approach * beta)[:, None, None] * tt
+            )
+            velocity_tangent = self._block_matrix(
+                n_dofs, (mu * normal * d_shape)[:, None, None] * tt
+            )
+
+        return self._state(n_dofs, residual, tangent, velocity_tangent, gaps, normal, friction)
+
+    def _penalty(self, gaps: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Effective penetration ``phi(-g)`` [m] and its slope ``phi'`` [-] of the penalty law.
+
+        Without smoothing ``phi(d) = <d>``; with ``penalty_smoothing = s > 0`` the law is C1:
+        ``d^2 / (2 s)`` for ``0 < d < s`` and ``d - s / 2`` beyond, so the force grows smoothly
+        from zero as a node touches the road (Newton does not cycle between touching and not).
+        """
+        depth = -gaps
+        smoothing = self.penalty_smoothing
+        if smoothing <= 0.0:
+            return np.maximum(depth, 0.0), (depth > 0.0).astype(np.float64)
+        slope = np.clip(depth / smoothing, 0.0, 1.0)
+        effective = np.where(
+            depth < smoothing, 0.5 * slope * np.maximum(depth, 0.0), depth - 0.5 * smoothing
+        )
+        return effective, slope
+
+    def _block_matrix(self, n_dofs: int, blocks: FloatArray) -> sp.csr_matrix:
+        """Sparse matrix from one 2x2 block per candidate node (shape (n_candidates, 2, 2))."""
+        dofs = np.stack([2 * self._ids, 2 * self._ids + 1], axis=1)
+        rows = np.broadcast_to(dofs[:, :, None], blocks.shape).ravel()
+        cols = np.broadcast_to(dofs[:, None, :], blocks.shape).ravel()
+        return sp.csr_matrix((blocks.ravel(), (rows, cols)), shape=(n_dofs, n_dofs))
+
+    def _state(
+        self,
+        n_dofs: int,
+        residual_blocks: FloatArray,
+        tangent_blocks: FloatArray,
+        velocity_tangent: sp.csr_matrix | None,
+        gaps: FloatArray,
+        normal: FloatArray,
+        friction: FloatArray,
+    ) -> ContactState:
+        """Scatter the per-node residuals (n, 2) and tangents (n, 2, 2) into a ContactState."""
+        ids = self._ids
         residual = np.zeros(n_dofs)
-        residual[2 * ids] = r_x
-        residual[2 * ids + 1] = r_z
-        rows = np.concatenate([2 * ids, 2 * ids, 2 * ids + 1, 2 * ids + 1])
-        cols = np.concatenate([2 * ids, 2 * ids + 1, 2 * ids, 2 * ids + 1])
-        data = np.concatenate([k_xx, k_xz, k_zx, k_zz])
-        tangent = sp.csr_matrix((data, (rows, cols)), shape=(n_dofs, n_dofs))
-        total = np.array([-float(r_x.sum()), -float(r_z.sum())])
+        residual[2 * ids] = residual_blocks[:, 0]
+        residual[2 * ids + 1] = residual_blocks[:, 1]
+        total = np.array([-float(residual_blocks[:, 0].sum()), -float(residual_blocks[:, 1].sum())])
         return ContactState(
             residual=residual,
-            tangent=tangent,
+            tangent=self._block_matrix(n_dofs, tangent_blocks),
             velocity_tangent=velocity_tangent,
             gaps=gaps,
-            active=active,
+            active=gaps < 0.0,
             normal_forces=normal,
             friction_forces=friction,
             total_force=total,

@@ -18,6 +18,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tiremodels.fe.errors import InadmissibleStateError
 from tiremodels.fe.materials import Material
 
 __all__ = [
@@ -26,7 +27,9 @@ __all__ = [
     "SHAPE_AT_GAUSS",
     "ElementArrays",
     "Formulation",
+    "line2_inflated_membrane",
     "line2_pressure",
+    "line2_spring",
     "line2_truss",
     "quad4_body_load",
     "quad4_gauss_points",
@@ -105,7 +108,9 @@ def _reference_gradients(coords: FloatArray, dshape: FloatArray) -> tuple[FloatA
     det = jac[..., 0, 0] * jac[..., 1, 1] - jac[..., 0, 1] * jac[..., 1, 0]
     if np.any(det <= 0.0):
         bad = int(np.argmin(det.min(axis=1)))
-        raise ValueError(f"quad4 element {bad} has a non-positive Jacobian (inverted or cw)")
+        raise InadmissibleStateError(
+            f"quad4 element {bad} has a non-positive Jacobian (inverted or cw)"
+        )
     inv = np.empty_like(jac)
     inv[..., 0, 0] = jac[..., 1, 1]
     inv[..., 0, 1] = -jac[..., 0, 1]
@@ -253,7 +258,9 @@ def quad4_internal(
         G, J = _inverse_transpose(F)
         G0, J0 = _inverse_transpose(F0)
         if np.any(J <= 0.0) or np.any(J0 <= 0.0):
-            raise ValueError("det F must be > 0 at every Gauss point and element centre")
+            raise InadmissibleStateError(
+                "det F must be > 0 at every Gauss point and element centre"
+            )
         alpha = np.sqrt(J0 / J)  # (ne, g)
         g = np.matmul(B, G.transpose(0, 1, 3, 2))  # g_bk = G_kL B_bL = d ln J / d u_bk
         g0 = np.matmul(B0, G0.transpose(0, 1, 3, 2))  # d ln J0 / d u_bk, (ne, 1, 4, 2)
@@ -431,3 +438,189 @@ def line2_pressure(
     block = np.kron(np.array([[-1.0, 1.0], [-1.0, 1.0]]), rot)
     K = -scale[:, None, None] * block
     return residual, K
+
+
+def line2_spring(
+    coords: ArrayLike,
+    displacement: ArrayLike,
+    axial_stiffness: ArrayLike,
+    transverse_stiffness: ArrayLike,
+    *,
+    tangent: bool = True,
+) -> ElementArrays:
+    """Linear two-node springs with stiffnesses along and across their reference direction.
+
+    Used for the structural (pressure-independent) part of a tire sidewall between bead and
+    belt, and for the wheel disc between hub and rim. On the non-rotating ALE mesh the
+    displacements are deformations about the rigidly rotating state, so a linear spring in the
+    fixed reference frame of the element is adequate (``docs/theory/fe.md``).
+
+    Parameters
+    ----------
+    coords : array_like, shape (ne, 2, 2)
+        Reference node coordinates [m]; ``e = (X2 - X1) / |X2 - X1|`` is the axial direction.
+    displacement : array_like, shape (ne, 2, 2)
+        Nodal displacements [m].
+    axial_stiffness, transverse_stiffness : float or array_like, shape (ne,)
+        Spring rates ``k_a`` along ``e`` and ``k_t`` along ``R90 e`` [N/m], >= 0.
+
+    Returns
+    -------
+    ElementArrays
+        ``residual (ne, 4)`` [N], ``tangent (ne, 4, 4)`` [N/m], ``energy (ne,)`` [J].
+
+    Notes
+    -----
+    With ``d = u2 - u1`` and ``D = k_a e e^T + k_t n n^T``: energy ``d^T D d / 2``, residual
+    ``[-D d, D d]``, tangent ``[[D, -D], [-D, D]]``.
+    """
+    X = _check_block("coords", coords, 2)
+    u = _check_block("displacement", displacement, 2)
+    if u.shape != X.shape:
+        raise ValueError(f"displacement has shape {u.shape}, coords {X.shape}")
+    ne = X.shape[0]
+    ka = _per_element("axial_stiffness", axial_stiffness, ne)
+    kt = _per_element("transverse_stiffness", transverse_stiffness, ne)
+    if np.any(ka < 0.0) or np.any(kt < 0.0):
+        raise ValueError("spring stiffnesses must be >= 0 N/m")
+    ref = X[:, 1] - X[:, 0]
+    e = ref / np.linalg.norm(ref, axis=1)[:, None]
+    n = np.stack([-e[:, 1], e[:, 0]], axis=1)
+    D = ka[:, None, None] * np.einsum("ei,ej->eij", e, e) + kt[:, None, None] * np.einsum(
+        "ei,ej->eij", n, n
+    )
+    d = u[:, 1] - u[:, 0]
+    f = np.einsum("eij,ej->ei", D, d)
+    residual = np.concatenate([-f, f], axis=1)
+    energy = 0.5 * np.einsum("ei,ei->e", d, f)
+    if not tangent:
+        return ElementArrays(residual, None, energy)
+    K = np.einsum("ab,eij->eaibj", np.array([[1.0, -1.0], [-1.0, 1.0]]), D).reshape(ne, 4, 4)
+    return ElementArrays(residual, K, energy)
+
+
+#: Largest chord / arc-length ratio of an inflated membrane strip (taut limit, see below).
+TAUT_CHORD_RATIO = 0.995
+
+
+def _arc_half_angle(ratio: FloatArray) -> FloatArray:
+    """Solve ``sin(phi) / phi = ratio`` for ``phi`` in (0, pi), ratio in (0, 1), by Newton."""
+    # start from the series sin(phi)/phi ~ 1 - phi^2/6 (near taut) blended with the loose end
+    phi = np.where(ratio > 0.5, np.sqrt(6.0 * (1.0 - ratio)), np.pi * (1.0 - ratio))
+    phi = np.clip(phi, 1e-6, np.pi - 1e-9)
+    for _ in range(50):
+        s, c = np.sin(phi), np.cos(phi)
+        value = s / phi - ratio
+        slope = (phi * c - s) / phi**2
+        step = value / slope
+        phi = np.clip(phi - step, 0.5 * phi, 0.5 * (phi + np.pi))
+        if np.all(np.abs(step) < 1e-14 * phi):
+            break
+    return phi
+
+
+def line2_inflated_membrane(
+    coords: ArrayLike,
+    displacement: ArrayLike,
+    pressure: ArrayLike,
+    arc_length: ArrayLike,
+    depth: ArrayLike,
+    offset: ArrayLike = 0.0,
+    *,
+    tangent: bool = True,
+) -> ElementArrays:
+    """Inflated, inextensible membrane strips spanning two nodes (pneumatic tire sidewalls).
+
+    Each element stands for a circumferential strip of ``depth`` [m] of sidewall membrane of
+    meridian length ``l`` between the bead (node 1) and the belt edge (node 2). Under the
+    pressure ``p`` the meridian is a circular arc over the chord ``c``; the pressure does the
+    work ``p A(c) depth`` with ``A`` the area between arc and chord, so the element energy is
+    ``Pi = -p depth A(c)`` and the chord pulls its ends together with the force
+    ``N = -p depth dA/dc = p depth rho cos(phi)`` (``rho`` the arc radius, ``phi`` its half
+    angle), the membrane tension ``T = p rho`` projected on the chord. Both ``N`` and its
+    stiffness ``dN/dc`` are proportional to the pressure: this is what makes the radial and
+    tangential stiffness of the tire model rise with inflation.
+
+    Parameters
+    ----------
+    coords : array_like, shape (ne, 2, 2)
+        Reference node coordinates [m] in the wheel plane.
+    displacement : array_like, shape (ne, 2, 2)
+        Nodal displacements [m].
+    pressure : float or array_like, shape (ne,)
+        Inflation pressure [Pa], >= 0.
+    arc_length : float or array_like, shape (ne,)
+        Meridian length ``l`` of the membrane [m], > 0.
+    depth : float or array_like, shape (ne,)
+        Circumferential length of membrane each element carries, summed over the sidewalls it
+        represents [m], > 0.
+    offset : float or array_like, shape (ne,)
+        Fixed out-of-plane (axial) offset ``a`` between the two ends [m]; the chord is
+        ``c = sqrt(d^2 + a^2)`` with ``d`` the in-plane node distance.
+    tangent : bool, optional
+        Compute the element tangent.
+
+    Returns
+    -------
+    ElementArrays
+        ``residual (ne, 4)`` [N], ``tangent (ne, 4, 4)`` [N/m] (symmetric, the Hessian of
+        ``Pi``), ``energy (ne,)`` [J].
+
+    Raises
+    ------
+    ValueError
+        If a chord reaches ``TAUT_CHORD_RATIO`` of its arc length: an inextensible membrane
+        cannot be pulled straight (the model's limit; the stiffness diverges there).
+
+    Notes
+    -----
+    With ``c = l sin(phi) / phi``, ``rho = l / (2 phi)``:
+    ``A = rho^2 (phi - sin(phi) cos(phi))``, ``dA/dc = -rho cos(phi)`` and
+    ``d(rho cos phi)/dc = (phi sin(phi) + cos(phi)) / (2 (sin(phi) - phi cos(phi)))``.
+    In-plane, with ``t = (x2 - x1) / d``: residual ``N d/c [-t, t]``, tangent
+    ``[[k, -k], [-k, k]]`` with ``k = (dN/dc d^2/c^2 + N a^2/c^3) t t^T + N/c (I - t t^T)``.
+    Equations: ``docs/theory/fe.md``, section "Sidewall".
+    """
+    X = _check_block("coords", coords, 2)
+    u = _check_block("displacement", displacement, 2)
+    if u.shape != X.shape:
+        raise ValueError(f"displacement has shape {u.shape}, coords {X.shape}")
+    ne = X.shape[0]
+    p = _per_element("pressure", pressure, ne)
+    length = _per_element("arc_length", arc_length, ne)
+    width = _per_element("depth", depth, ne)
+    a = _per_element("offset", offset, ne)
+    if np.any(p < 0.0):
+        raise ValueError("pressure must be >= 0 Pa")
+    if np.any(length <= 0.0) or np.any(width <= 0.0):
+        raise ValueError("arc_length and depth must be > 0 m")
+    x = X + u
+    vec = x[:, 1] - x[:, 0]
+    d = np.linalg.norm(vec, axis=1)
+    c = np.sqrt(d**2 + a**2)
+    ratio = c / length
+    if np.any(ratio >= TAUT_CHORD_RATIO) or np.any(d <= 0.0):
+        bad = int(np.argmax(ratio))
+        raise InadmissibleStateError(
+            f"inflated membrane element {bad}: chord {c[bad]:.6g} m is "
+            f"{ratio[bad]:.4f} of its arc length {length[bad]:.6g} m (must stay below "
+            f"{TAUT_CHORD_RATIO}: an inextensible sidewall cannot be pulled straight)"
+        )
+    phi = _arc_half_angle(ratio)
+    s, co = np.sin(phi), np.cos(phi)
+    rho = length / (2.0 * phi)
+    area = rho**2 * (phi - s * co)
+    force = p * width * rho * co  # chord tension N [N], > 0 pulls the ends together
+    energy = -p * width * area
+    t = vec / d[:, None]
+    along = (force * d / c)[:, None] * t
+    residual = np.concatenate([-along, along], axis=1)
+    if not tangent:
+        return ElementArrays(residual, None, energy)
+    stiffness = p * width * (phi * s + co) / (2.0 * (s - phi * co))  # dN/dc [N/m]
+    tt = np.einsum("ei,ej->eij", t, t)
+    k = ((stiffness * d**2 / c**2 + force * a**2 / c**3)[:, None, None] * tt) + (
+        (force / c)[:, None, None] * (np.eye(2)[None] - tt)
+    )
+    K = np.einsum("ab,eij->eaibj", np.array([[1.0, -1.0], [-1.0, 1.0]]), k).reshape(ne, 4, 4)
+    return ElementArrays(residual, K, energy)

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tiremodels._validation import require_positive
 
-__all__ = ["BLOCK_KINDS", "NODES_PER_ELEMENT", "Mesh", "annulus", "rectangle"]
+__all__ = ["BLOCK_KINDS", "NODES_PER_ELEMENT", "Mesh", "annulus", "polar_grid", "rectangle"]
 
 #: Element kinds a block may hold.
 BLOCK_KINDS = ("quad4", "line2")
@@ -252,6 +252,40 @@ def annulus(inner_radius: float, outer_radius: float, n_theta: int, n_radial: in
     n_radial = _require_count("n_radial", n_radial)
     theta = 2.0 * math.pi * np.arange(n_theta) / n_theta
     radius = inner_radius + (outer_radius - inner_radius) * np.arange(n_radial + 1) / n_radial
+    return polar_grid(radius, theta)
+
+
+def polar_grid(radii: ArrayLike, angles: ArrayLike) -> Mesh:
+    """Structured quad4 mesh of a full ring on given radii and angles (periodic in angle).
+
+    Parameters
+    ----------
+    radii : array_like, shape (n_r,)
+        Strictly increasing node radii [m], ``n_r >= 2``, the first > 0.
+    angles : array_like, shape (n_theta,)
+        Strictly increasing node angles [rad] in ``[0, 2 pi)``, measured from +x towards +z,
+        ``n_theta >= 3``; the spacing may vary (refinement of a contact window).
+
+    Returns
+    -------
+    Mesh
+        As :func:`annulus`: node ``j n_theta + i`` at ``radii[j]`` and ``angles[i]``; block
+        ``"ring"`` (quad4), line2 blocks ``"outer_surface"`` (increasing angle) and
+        ``"inner_surface"`` (decreasing angle), both traversed with the ring on their left;
+        node sets ``"inner"`` and ``"outer"``.
+    """
+    radius = np.asarray(radii, dtype=np.float64).reshape(-1)
+    theta = np.asarray(angles, dtype=np.float64).reshape(-1)
+    if radius.size < 2 or radius[0] <= 0.0 or np.any(np.diff(radius) <= 0.0):
+        raise ValueError(f"radii = {radius.tolist()} must be >= 2 strictly increasing values > 0 m")
+    if (
+        theta.size < 3
+        or np.any(np.diff(theta) <= 0.0)
+        or theta[0] < 0.0
+        or theta[-1] >= 2.0 * math.pi
+    ):
+        raise ValueError("angles must be >= 3 strictly increasing values in [0, 2 pi) rad")
+    n_theta, n_radial = theta.size, radius.size - 1
     rr, tt = np.meshgrid(radius, theta, indexing="ij")
     nodes = np.stack([(rr * np.cos(tt)).ravel(), (rr * np.sin(tt)).ravel()], axis=1)
     ids = np.arange((n_radial + 1) * n_theta).reshape(n_radial + 1, n_theta)

@@ -25,6 +25,8 @@ import scipy.sparse.linalg
 from numpy.typing import ArrayLike, NDArray
 from tqdm import tqdm
 
+from tiremodels.fe.errors import InadmissibleStateError
+
 __all__ = [
     "ConvergenceError",
     "GeneralizedAlpha",
@@ -32,6 +34,7 @@ __all__ = [
     "Matrix",
     "NewtonResult",
     "ResidualTangent",
+    "StateForce",
     "TimeHistory",
     "eigenmodes",
     "gyroscopic_modes",
@@ -47,6 +50,13 @@ Matrix: TypeAlias = NDArray[np.float64] | scipy.sparse.spmatrix | scipy.sparse.s
 
 #: ``r, K = system(u)``: residual (n,) and tangent dr/du (n, n) at the unknowns ``u`` (n,).
 ResidualTangent: TypeAlias = Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], Matrix]]
+
+#: ``f, K_u, K_v = force(u, v, t)``: a state- and time-dependent force (n,) on the residual side
+#: (e.g. contact with a moving road and friction) with its tangents d f/d u and d f/d v (or None).
+StateForce: TypeAlias = Callable[
+    [NDArray[np.float64], NDArray[np.float64], float],
+    tuple[NDArray[np.float64], Matrix, Matrix | None],
+]
 
 #: ``r, K = system(u, load_factor)``: residual and tangent at ``u`` under the load factor in [0, 1].
 LoadSystem: TypeAlias = Callable[[NDArray[np.float64], float], tuple[NDArray[np.float64], Matrix]]
@@ -253,7 +263,10 @@ def newton(
     u = np.array(start, dtype=float).ravel()
     free = _free_dofs(u.size, fixed)
 
-    residual, tangent = system(u.copy())
+    try:
+        residual, tangent = system(u.copy())
+    except InadmissibleStateError as error:
+        raise ConvergenceError(f"inadmissible start point ({error})", step=step) from error
     residual_free = np.asarray(residual, dtype=float).ravel()[free]
     norm = _norm(residual_free)
     history = [norm]
@@ -276,7 +289,13 @@ def newton(
         for backtrack in range(MAX_BACKTRACKS + 1):
             trial = u.copy()
             trial[free] += alpha * correction
-            trial_residual, trial_tangent = system(trial.copy())
+            try:
+                trial_residual, trial_tangent = system(trial.copy())
+            except InadmissibleStateError as error:
+                # an inverted element is a step too long: backtrack like a non-finite residual
+                logger.debug("newton: inadmissible trial state (%s)", error)
+                trial_residual = np.full(u.size, math.nan)
+                trial_tangent = tangent
             trial_free = np.asarray(trial_residual, dtype=float).ravel()[free]
             trial_phi = 0.5 * float(trial_free @ trial_free)
             finite = math.isfinite(trial_phi)
@@ -668,6 +687,9 @@ class TimeHistory:
         Unknowns (m), their rates (m/s) and accelerations (m/s^2).
     iterations : ndarray of int, shape (n_t,)
         Newton iterations of each step (0 for the initial state).
+
+    With ``integrate(..., store=False)`` the times and states hold only the first and the last
+    output time; ``iterations`` still has one entry per output time.
     """
 
     times: NDArray[np.float64]
@@ -679,12 +701,17 @@ class TimeHistory:
 
 @dataclass(frozen=True)
 class _Balance:
-    """Residual ``M a + (C + G) v + f_int(u) - f_ext(t)`` (N) and the tangent of ``f_int``."""
+    """Residual ``M a + (C + G) v + f_int(u) + f_s(u, v, t) - f_ext(t)`` (N) and its tangents.
+
+    Returns the residual, ``d/du`` (internal plus state force) and the extra velocity tangent of
+    the state force (None without one; the viscous matrix is added by the caller).
+    """
 
     mass: Matrix
     viscous: Matrix | None
     internal: ResidualTangent
     external: Callable[[float], NDArray[np.float64]]
+    state_force: StateForce | None = None
 
     def __call__(
         self,
@@ -692,13 +719,18 @@ class _Balance:
         v: NDArray[np.float64],
         a: NDArray[np.float64],
         time: float,
-    ) -> tuple[NDArray[np.float64], Matrix]:
+    ) -> tuple[NDArray[np.float64], Matrix, Matrix | None]:
         force, tangent = self.internal(u)
         residual = _matvec(self.mass, a) + np.asarray(force, dtype=np.float64).ravel()
         residual -= np.asarray(self.external(time), dtype=np.float64).ravel()
         if self.viscous is not None:
             residual += _matvec(self.viscous, v)
-        return residual, tangent
+        velocity_tangent: Matrix | None = None
+        if self.state_force is not None:
+            extra, extra_u, velocity_tangent = self.state_force(u, v, time)
+            residual += np.asarray(extra, dtype=np.float64).ravel()
+            tangent = _combine([(1.0, tangent), (1.0, extra_u)])
+        return residual, tangent, velocity_tangent
 
 
 @dataclass(frozen=True)
@@ -723,12 +755,59 @@ class _AlphaStep:
         u_f = (1.0 - alpha_f) * u_new + alpha_f * self.u_old
         v_f = (1.0 - alpha_f) * v_new + alpha_f * self.v_old
         a_m = (1.0 - alpha_m) * a_new + alpha_m * self.a_old
-        residual, tangent = self.balance(u_f, v_f, a_m, self.time_f)
+        residual, tangent, velocity_tangent = self.balance(u_f, v_f, a_m, self.time_f)
         # d residual / d a_new
         terms = [(1.0 - alpha_m, self.balance.mass), ((1.0 - alpha_f) * beta * h * h, tangent)]
         if self.balance.viscous is not None:
             terms.append(((1.0 - alpha_f) * gamma * h, self.balance.viscous))
+        if velocity_tangent is not None:
+            terms.append(((1.0 - alpha_f) * gamma * h, velocity_tangent))
         return residual, _combine(terms)
+
+
+def _alpha_interval(
+    balance: _Balance,
+    scheme: GeneralizedAlpha,
+    interval: tuple[float, float],
+    state: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    *,
+    tolerance: float,
+    max_iterations: int,
+    fixed: ArrayLike | None,
+    cutbacks: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]:
+    """Advance ``(u, v, a)`` over one interval by one step, or by halves when it fails."""
+    _, alpha_f, beta, gamma = scheme.parameters()
+    start, end = interval
+    u, v, a = state
+    h = end - start
+    u_pred = u + h * v + h * h * (0.5 - beta) * a
+    v_pred = v + h * (1.0 - gamma) * a
+    step_system = _AlphaStep(
+        balance, scheme, h, start + (1.0 - alpha_f) * h, u_pred, v_pred, u_old=u, v_old=v,
+        a_old=a,
+    )  # fmt: skip
+    try:
+        result = newton(
+            step_system, a, tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
+            step=end,
+        )  # fmt: skip
+    except ConvergenceError:
+        if cutbacks <= 0:
+            raise
+        middle = 0.5 * (start + end)
+        logger.debug("integrate: step to %.6g s failed, halving it", end)
+        first = _alpha_interval(
+            balance, scheme, (start, middle), state, tolerance=tolerance,
+            max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
+        )  # fmt: skip
+        second = _alpha_interval(
+            balance, scheme, (middle, end), first[:3], tolerance=tolerance,
+            max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
+        )  # fmt: skip
+        return second[0], second[1], second[2], first[3] + second[3]
+    a_new = result.solution
+    return u_pred + beta * h * h * a_new, v_pred + gamma * h * a_new, a_new, result.iterations
 
 
 def integrate(
@@ -746,6 +825,13 @@ def integrate(
     max_iterations: int = 30,
     progress: bool = False,
     gyroscopic: Matrix | None = None,
+    state_force: StateForce | None = None,
+    max_cutbacks: int = 0,
+    callback: Callable[
+        [int, float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], None
+    ]
+    | None = None,
+    store: bool = True,
 ) -> TimeHistory:
     """Integrate ``M a + (C + G) v + f_int(u) = f_ext(t)`` by the generalized-alpha method.
 
@@ -778,6 +864,20 @@ def integrate(
         Show a tqdm bar over the steps.
     gyroscopic : sparse or dense matrix, shape (n, n), optional
         Skew-symmetric gyroscopic matrix ``G`` (N s/m) of a rotating (ALE) body.
+    state_force : callable, optional
+        ``f, K_u, K_v = state_force(u, v, t)``: a force on the residual side that depends on
+        the state and the time (N), e.g. contact with a road moving through the mesh and
+        friction, with its tangents (N/m, N s/m; ``K_v`` may be None). It is evaluated at the
+        alpha-weighted state ``(u, v)_{n+1-alpha_f}`` and time, like ``f_int``.
+    max_cutbacks : int, optional
+        When a step fails, split it into two halves and retry, at most this many times in a
+        row (0: fail at once). The output times stay as given.
+    callback : callable, optional
+        ``callback(index, time, u, v, a)`` after every accepted step (and for the initial
+        state, index 0): record outputs such as axle reactions without storing the history.
+    store : bool, optional
+        Keep the displacement, velocity and acceleration of every step (default). False keeps
+        only the first and the last row (long runs with a ``callback``).
 
     Returns
     -------
@@ -790,7 +890,7 @@ def integrate(
         When a step fails; ``step`` is the time (s) the step ends at.
     """
     scheme = GeneralizedAlpha() if scheme is None else scheme
-    _, alpha_f, beta, gamma = scheme.parameters()
+    _, _alpha_f, _beta, _gamma = scheme.parameters()
     t = np.asarray(times, dtype=float).ravel()
     if t.size < 2 or np.any(np.diff(t) <= 0):
         raise ValueError("times must hold at least two strictly increasing values (s)")
@@ -806,41 +906,38 @@ def integrate(
     present = [(1.0, matrix) for matrix in (damping, gyroscopic) if matrix is not None]
     viscous = _combine(present) if present else None
 
-    balance = _Balance(mass, viscous, internal, external)
+    balance = _Balance(mass, viscous, internal, external, state_force)
 
     # initial acceleration: M a0 = f_ext(t0) - (C + G) v0 - f_int(u0) on the free dofs
     a = np.zeros(size)
-    residual0, _ = balance(u, v, a, float(t[0]))
+    residual0, _, _ = balance(u, v, a, float(t[0]))
     try:
         a[free] = -_solve(_restrict(mass, free, size), residual0[free])
     except ArithmeticError as error:
         raise ValueError(f"mass matrix is singular on the free dofs ({error})") from error
 
-    displacement = np.empty((t.size, size))
-    velocity = np.empty((t.size, size))
-    acceleration = np.empty((t.size, size))
+    rows = t.size if store else 2
+    displacement = np.empty((rows, size))
+    velocity = np.empty((rows, size))
+    acceleration = np.empty((rows, size))
     iterations = np.zeros(t.size, dtype=np.int64)
     displacement[0], velocity[0], acceleration[0] = u, v, a
+    if callback is not None:
+        callback(0, float(t[0]), u, v, a)
 
     bar = tqdm(total=t.size - 1, desc="time steps", unit="step", disable=None if progress else True)
     try:
         for index in range(1, t.size):
-            h = float(t[index] - t[index - 1])
-            time_f = float(t[index - 1] + (1.0 - alpha_f) * h)
-            u_pred = u + h * v + h * h * (0.5 - beta) * a
-            v_pred = v + h * (1.0 - gamma) * a
-            step_system = _AlphaStep(
-                balance, scheme, h, time_f, u_pred, v_pred, u_old=u, v_old=v, a_old=a
-            )
-            result = newton(
-                step_system, a, tolerance=tolerance, max_iterations=max_iterations,
-                fixed=fixed, step=float(t[index]),
+            u, v, a, count = _alpha_interval(
+                balance, scheme, (float(t[index - 1]), float(t[index])), (u, v, a),
+                tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
+                cutbacks=max_cutbacks,
             )  # fmt: skip
-            a = result.solution
-            u = u_pred + beta * h * h * a
-            v = v_pred + gamma * h * a
-            displacement[index], velocity[index], acceleration[index] = u, v, a
-            iterations[index] = result.iterations
+            row = index if store else 1
+            displacement[row], velocity[row], acceleration[row] = u, v, a
+            iterations[index] = count
+            if callback is not None:
+                callback(index, float(t[index]), u, v, a)
             bar.update(1)
     finally:
         bar.close()
@@ -848,4 +945,5 @@ def integrate(
         "integrate: %d steps, rho_inf = %g, %d Newton iterations",
         t.size - 1, scheme.spectral_radius, int(iterations.sum()),
     )  # fmt: skip
-    return TimeHistory(t, displacement, velocity, acceleration, iterations)
+    kept = t if store else t[[0, -1]]
+    return TimeHistory(kept, displacement, velocity, acceleration, iterations)

@@ -1,0 +1,940 @@
+"""The assembled FE tire: structure, ALE rolling terms, inflation, road contact and air cavity.
+
+:class:`TireSystem` turns parameters into the discrete equation of motion on the non-rotating
+mesh (REFERENCE section 4, ``docs/theory/fe.md``)
+
+    M u'' + (C + G) u' + f_int(u, p_a) - K_Omega u - f_cf + f_c(u, u', t) - S^T p = 0
+    (1/rho) (M_a p'' + G_a p' + (K_a + K_Ga) p) + S u'' = 0
+
+with the inflation pressure ``p_a`` as a follower load on the inner liner and as the tension of
+the sidewall membranes, the penalty contact ``f_c`` of the tread with the road flowing through
+the mesh, and the acoustic pressure ``p`` of the cavity coupled both ways. It solves the static
+and steady-rolling states (Newton with load stepping) and integrates road runs in time
+(generalized-alpha). Wheel plane: x forward, z up, axle at the origin; ``Omega > 0`` rolls
+forward. Forces on the axle follow the rig convention: ``Fz > 0`` pressing, ``Fx > 0`` forward.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Literal, cast
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from tiremodels._validation import require_choice, require_positive
+from tiremodels.fe.acoustics import Air, Cavity, conforming_pairs, coupling_matrix
+from tiremodels.fe.ale import AleTerms
+from tiremodels.fe.assembly import Assembler, ElementGroup
+from tiremodels.fe.contact import ContactState, RoadContact, tributary_lengths
+from tiremodels.fe.materials import NeoHookean, SaintVenantKirchhoff
+from tiremodels.fe.mesh import Mesh
+from tiremodels.fe.solvers import ConvergenceError, GeneralizedAlpha, integrate, load_stepping
+from tiremodels.fetire.mesh import BOTTOM, MESH_DENSITIES, MeshDensity, TireMesh, build_tire_mesh
+from tiremodels.fetire.parameters import CrossSection, air_density, cross_section
+from tiremodels.properties import TireProperties
+from tiremodels.road import AveragedRoad, FlatRoad, Road
+
+__all__ = [
+    "FETireOptions",
+    "LeadInRoad",
+    "LoadedState",
+    "RoadRunOutput",
+    "TireSystem",
+]
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Frequencies [Hz] at which the Rayleigh damping has the ``damping_ratio``.
+RAYLEIGH_FREQUENCIES = (50.0, 300.0)
+#: Relative accuracy of the vertical force when pressing to a load [-].
+LOAD_TOLERANCE = 1e-4
+
+
+@dataclass(frozen=True)
+class FETireOptions:
+    """How the FE tire is built and solved (choices, not physical parameters).
+
+    Attributes
+    ----------
+    mesh : str or MeshDensity
+        ``"coarse"`` (tests, notebooks), ``"medium"`` or ``"fine"`` (the paper study), or a
+        :class:`~tiremodels.fetire.mesh.MeshDensity`.
+    rim : {"rigid", "flexible"}
+        Rigid rim (the beads held by the axle) or a flexible alloy rim on a wheel disc.
+    structure : {"nonlinear", "linearised"}
+        Road runs with the full nonlinear structure, or with the structure linearised about the
+        steady rolling state (only the contact stays nonlinear).
+    cavity : bool
+        Couple the air cavity (convected Helmholtz) to the structure.
+    spectral_radius : float
+        Generalized-alpha ``rho_inf`` of road runs (numerical damping of the highest modes).
+    substeps : int
+        Time steps per output sample of a road run.
+    tolerance : float
+        Newton relative tolerance.
+    lead_in : float
+        Seconds of rolling simulated before the recorded road run, from a flat lead-in onto the
+        road (:meth:`TireSystem.road_run`).
+    gap : {"vertical", "normal"}
+        Contact gap: vertical distance to the road, or the normal distance by closest-point
+        projection (:class:`~tiremodels.fe.contact.RoadContact`).
+    progress : bool
+        Show progress bars in road runs.
+    """
+
+    mesh: str | MeshDensity = "coarse"
+    rim: Literal["rigid", "flexible"] = "rigid"
+    structure: Literal["nonlinear", "linearised"] = "nonlinear"
+    cavity: bool = True
+    spectral_radius: float = 0.8
+    substeps: int = 1
+    tolerance: float = 1e-7
+    lead_in: float = 0.05
+    gap: Literal["vertical", "normal"] = "vertical"
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        if isinstance(self.mesh, str):
+            require_choice("mesh", self.mesh, tuple(MESH_DENSITIES))
+        elif not isinstance(self.mesh, MeshDensity):
+            raise ValueError(f"mesh = {self.mesh!r} must be a name or a MeshDensity")
+        require_choice("rim", self.rim, ("rigid", "flexible"))
+        require_choice("structure", self.structure, ("nonlinear", "linearised"))
+        if not isinstance(self.cavity, bool):
+            raise ValueError(f"cavity = {self.cavity!r} must be True or False")
+        if not 0.0 <= self.spectral_radius <= 1.0:
+            raise ValueError(f"spectral_radius = {self.spectral_radius} must be in [0, 1]")
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int):
+            raise ValueError(f"substeps = {self.substeps!r} must be an integer >= 1")
+        if self.substeps < 1:
+            raise ValueError(f"substeps = {self.substeps} must be >= 1")
+        require_positive("tolerance", self.tolerance)
+        require_positive("lead_in", self.lead_in, "s")
+        require_choice("gap", self.gap, ("vertical", "normal"))
+
+    @property
+    def density(self) -> MeshDensity:
+        """The mesh density."""
+        return MESH_DENSITIES[self.mesh] if isinstance(self.mesh, str) else self.mesh
+
+
+@dataclass(frozen=True)
+class LoadedState:
+    """A converged static or steady-rolling state on a road.
+
+    Attributes
+    ----------
+    u : ndarray
+        Displacement on the spatial mesh [m].
+    deflection : float
+        Road raised above the inflated tread bottom [m], > 0 pressed.
+    omega : float
+        Spin [rad/s], > 0 rolling forward.
+    speed : float
+        Road speed [m/s].
+    contact : ContactState
+        Contact forces at the state.
+    force : tuple of float
+        Axle force of the road on the tire ``(Fx, Fz)`` [N].
+    """
+
+    u: FloatArray
+    deflection: float
+    omega: float
+    speed: float
+    contact: ContactState
+    force: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class RoadRunOutput:
+    """Time series of a road run, one value per output sample."""
+
+    t: FloatArray
+    x: FloatArray
+    Fx: FloatArray
+    Fz: FloatArray
+    My: FloatArray
+    contact_normal_force: FloatArray
+    iterations: IntArray
+    state: LoadedState
+
+
+@dataclass(frozen=True)
+class LeadInRoad:
+    """A road that is flat at ``level`` up to ``flat_until`` and blends into ``road`` by
+    ``road_from`` (cosine taper of the difference), so a run can start from a steady state.
+
+    Parameters
+    ----------
+    road : Road
+        The road proper.
+    level : float
+        Height of the flat lead-in [m].
+    flat_until, road_from : float
+        Road coordinates [m] where the taper starts and ends, ``flat_until < road_from``.
+    """
+
+    road: Road
+    level: float
+    flat_until: float
+    road_from: float
+
+    def __post_init__(self) -> None:
+        if not self.road_from > self.flat_until:
+            raise ValueError(
+                f"road_from = {self.road_from:.6g} m must be > flat_until = {self.flat_until:.6g} m"
+            )
+
+    def height(self, x: Any) -> FloatArray:
+        """Height [m] at road coordinate ``x`` [m]."""
+        s = np.asarray(x, dtype=np.float64)
+        share = np.clip((s - self.flat_until) / (self.road_from - self.flat_until), 0.0, 1.0)
+        taper = 0.5 - 0.5 * np.cos(np.pi * share)
+        inside = share > 0.0
+        heights = np.full(s.shape, self.level)
+        if np.any(inside):
+            heights[inside] += taper[inside] * (self.road.height(s[inside]) - self.level)
+        return heights
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """``(-inf, end of the road)`` [m]."""
+        return (-math.inf, self.road.x_range[1])
+
+    def describe(self) -> str:
+        """One-line description."""
+        return f"{self.road.describe()} with a flat lead-in to {self.flat_until:.3g} m"
+
+
+def _blocks(rows: list[list[Any]]) -> sp.csr_matrix:
+    """A CSR matrix from sparse blocks (None for zero blocks)."""
+    return sp.csr_matrix(cast(Any, sp.bmat(rows, format="csr")))
+
+
+class _Structure:
+    """Internal force of the structure with its tangent: nonlinear, or linearised about ``u0``."""
+
+    def __init__(
+        self,
+        assembler: Assembler,
+        linear_about: FloatArray | None = None,
+    ) -> None:
+        self.assembler = assembler
+        self.u0 = linear_about
+        if linear_about is not None:
+            out = assembler.assemble(linear_about)
+            assert out.tangent is not None
+            self.r0 = out.residual
+            self.K0 = out.tangent
+
+    def __call__(self, u: FloatArray, tangent: bool = True) -> tuple[FloatArray, sp.csr_matrix]:
+        if self.u0 is None:
+            out = self.assembler.assemble(u, tangent=tangent)
+            return out.residual, cast(sp.csr_matrix, out.tangent)
+        return self.r0 + self.K0 @ (u - self.u0), self.K0
+
+
+class TireSystem:
+    """The discrete FE tire of given parameters and options.
+
+    Parameters
+    ----------
+    properties : TireProperties
+        Dimensions (``UNLOADED_RADIUS``, ``WIDTH``, ``RIM_RADIUS``, ``RIM_WIDTH``).
+    values : Mapping[str, float]
+        Every parameter of :data:`~tiremodels.fetire.parameters.PARAMETER_UNITS` [SI].
+    options : FETireOptions
+        Mesh, rim, structure and solver choices.
+    """
+
+    def __init__(
+        self, properties: TireProperties, values: Mapping[str, float], options: FETireOptions
+    ) -> None:
+        self.values = dict(values)
+        self.options = options
+        v = self.values
+        self.section: CrossSection = cross_section(
+            properties, v["tread_thickness"], v["belt_thickness"], v["sidewall_arc_length"]
+        )
+        self.tire_mesh: TireMesh = build_tire_mesh(
+            self.section, options.density, options.rim, v["rim_thickness"]
+        )
+        mesh = self.tire_mesh.structure
+        self.mesh: Mesh = mesh
+        self.X: FloatArray = mesh.nodes
+        self.pressure = v["inflation_pressure"]
+        self.assembler = Assembler(mesh, self._groups())
+        self.ale = AleTerms(mesh, self._mass_blocks())
+        self.mass = self.assembler.mass_matrix()
+        fixed_nodes = mesh.node_sets["bead"] if options.rim == "rigid" else mesh.node_sets["hub"]
+        self.fixed_nodes: IntArray = np.asarray(fixed_nodes, dtype=np.int64)
+        self.fixed: IntArray = mesh.dofs(self.fixed_nodes)
+        self.contact_nodes: IntArray = self._window_nodes()
+        self._convective = self._surface_convective_operator()
+        #: Tributary length of each contact node along the tread surface [m].
+        self.contact_tributary: FloatArray = tributary_lengths(
+            self.X, self.contact_nodes, mesh.blocks["tread_surface"]
+        )
+        self._touching = self._elements_touching(self.fixed_nodes)
+        self.road_averaging = options.density.window_spacing
+        self._inflated: FloatArray | None = None
+        self._damping: sp.csr_matrix | None = None
+        self._cavity: tuple[Cavity, sp.csr_matrix] | None = None
+
+    # ------------------------------------------------------------------ model pieces
+
+    def _groups(self) -> list[ElementGroup]:
+        v, section, tm = self.values, self.section, self.tire_mesh
+        b = section.tread_width
+        tread = NeoHookean(
+            shear_modulus=v["tread_shear_modulus"],
+            bulk_modulus=v["tread_bulk_modulus"],
+            density=v["tread_density"],
+        )
+        belt = NeoHookean(
+            shear_modulus=v["belt_shear_modulus"],
+            bulk_modulus=100.0 * v["belt_shear_modulus"],
+            density=v["belt_density"],
+        )
+        ply = 0.5 * v["belt_membrane_stiffness"] * b
+        liner = tm.ring_tributary(section.inner_radius)
+        groups = [
+            ElementGroup("tread", "tread", "solid", material=tread, thickness=b),
+            ElementGroup("belt", "belt", "solid", material=belt, thickness=b),
+            ElementGroup("belt_inner_ply", "belt_inner_ply", "truss", axial_stiffness=ply),
+            ElementGroup("belt_outer_ply", "belt_outer_ply", "truss", axial_stiffness=ply),
+            ElementGroup(
+                "inflation", "inner_liner", "pressure", pressure=self.pressure, thickness=b
+            ),
+            ElementGroup(
+                "sidewall_membrane",
+                "sidewall",
+                "membrane",
+                pressure=self.pressure,
+                arc_length=v["sidewall_arc_length"],
+                depth=2.0 * liner,
+                offset=section.sidewall_offset,
+            ),
+            ElementGroup(
+                "sidewall_structure",
+                "sidewall",
+                "spring",
+                axial_stiffness=v["sidewall_radial_stiffness"] * liner,
+                transverse_stiffness=v["sidewall_tangential_stiffness"] * liner,
+            ),
+        ]
+        if self.options.rim == "flexible":
+            alloy = SaintVenantKirchhoff(
+                young_modulus=v["rim_modulus"], poisson_ratio=0.33, density=v["rim_density"]
+            )
+            disc = v["rim_disc_stiffness"] * tm.ring_tributary(
+                section.rim_radius - v["rim_thickness"]
+            )
+            groups += [
+                ElementGroup(
+                    "rim_well", "rim_well", "solid", material=alloy, thickness=section.rim_width
+                ),
+                ElementGroup(
+                    "rim_flange",
+                    "rim_flange",
+                    "solid",
+                    material=alloy,
+                    thickness=2.0 * v["rim_thickness"],
+                ),
+                ElementGroup(
+                    "disc", "disc", "spring", axial_stiffness=disc, transverse_stiffness=disc
+                ),
+            ]
+        return groups
+
+    def _mass_blocks(self) -> dict[str, tuple[float, float]]:
+        v, b = self.values, self.section.tread_width
+        blocks = {"tread": (v["tread_density"], b), "belt": (v["belt_density"], b)}
+        if self.options.rim == "flexible":
+            blocks["rim_well"] = (v["rim_density"], self.section.rim_width)
+            blocks["rim_flange"] = (v["rim_density"], 2.0 * v["rim_thickness"])
+        return blocks
+
+    def _window_nodes(self) -> IntArray:
+        surface = self.mesh.node_sets["tread_surface"]
+        angles = self.tire_mesh.angles
+        half = 1.15 * self.options.density.window_half_angle
+        inside = np.abs(angles - BOTTOM) <= half
+        return np.asarray(surface[inside], dtype=np.int64)  # ordered by angle = by x at bottom
+
+    def _surface_convective_operator(self) -> sp.csr_matrix:
+        """``D`` with ``(D u)_x = du_x/dphi`` at the contact nodes (phi clockwise), sparse."""
+        surface = self.mesh.node_sets["tread_surface"]
+        theta = self.tire_mesh.angles
+        n = theta.size
+        position = {int(node): i for i, node in enumerate(surface)}
+        rows, cols, data = [], [], []
+        for node in self.contact_nodes:
+            i = position[int(node)]
+            before, after = (i - 1) % n, (i + 1) % n
+            h_minus = (theta[i] - theta[before]) % (2.0 * math.pi)
+            h_plus = (theta[after] - theta[i]) % (2.0 * math.pi)
+            scale = h_plus * h_minus * (h_plus + h_minus)
+            weights = {
+                after: h_minus**2 / scale,
+                before: -(h_plus**2) / scale,
+                i: (h_plus**2 - h_minus**2) / scale,
+            }
+            for j, weight in weights.items():
+                rows.append(2 * int(node))
+                cols.append(2 * int(surface[j]))
+                data.append(-weight)  # d/dphi = -d/dtheta
+        size = self.mesh.n_dofs
+        return sp.csr_matrix((data, (rows, cols)), shape=(size, size))
+
+    def _elements_touching(self, nodes: IntArray) -> dict[str, IntArray]:
+        marked = np.zeros(self.mesh.n_nodes, dtype=bool)
+        marked[nodes] = True
+        touching = {}
+        for name, group in self.assembler.groups.items():
+            connectivity = self.mesh.blocks[group.block]
+            touching[name] = np.flatnonzero(marked[connectivity].any(axis=1))
+        return touching
+
+    # ------------------------------------------------------------------ derived matrices
+
+    @property
+    def n_structure(self) -> int:
+        """Structural dofs."""
+        return self.mesh.n_dofs
+
+    def with_pressure(self, factor: float) -> Assembler:
+        """The assembler with the inflation pressure scaled by ``factor`` (load stepping)."""
+        p = factor * self.pressure
+        return self.assembler.with_group("inflation", pressure=p).with_group(
+            "sidewall_membrane", pressure=p
+        )
+
+    def inflated(self) -> FloatArray:
+        """Displacement of the inflated, unloaded tire at rest [m] (cached)."""
+        if self._inflated is None:
+
+            def system(u: FloatArray, factor: float) -> tuple[FloatArray, sp.csr_matrix]:
+                out = self.with_pressure(factor).assemble(u)
+                return out.residual, cast(sp.csr_matrix, out.tangent)
+
+            self._inflated = load_stepping(
+                system,
+                np.zeros(self.n_structure),
+                steps=2,
+                fixed=self.fixed,
+                tolerance=self.options.tolerance,
+            )
+        return self._inflated
+
+    def inflated_radius(self) -> float:
+        """Radius of the inflated tread surface at the bottom [m]."""
+        u = self.inflated()
+        bottom = self.contact_nodes[np.argmin(self.X[self.contact_nodes, 1])]
+        return float(-(self.X[bottom, 1] + u[2 * bottom + 1]))
+
+    def damping(self) -> sp.csr_matrix:
+        """Rayleigh damping ``alpha M + beta K`` with ``K`` the inflated tangent [N s/m]."""
+        if self._damping is None:
+            out = self.assembler.assemble(self.inflated())
+            assert out.tangent is not None
+            zeta = self.values["damping_ratio"]
+            w1, w2 = (2.0 * math.pi * f for f in RAYLEIGH_FREQUENCIES)
+            alpha = 2.0 * zeta * w1 * w2 / (w1 + w2)
+            beta = 2.0 * zeta / (w1 + w2)
+            self._damping = sp.csr_matrix(alpha * self.mass + beta * out.tangent)
+            self.rayleigh = (alpha, beta)
+        return self._damping
+
+    def damping_ratio_at(self, frequency: float) -> float:
+        """Rayleigh damping ratio at a frequency [Hz] (-)."""
+        self.damping()
+        alpha, beta = self.rayleigh
+        w = 2.0 * math.pi * max(frequency, 1e-9)
+        return 0.5 * (alpha / w + beta * w)
+
+    def air(self) -> Air:
+        """Cavity air at the inflation pressure."""
+        v = self.values
+        return Air(
+            sound_speed=v["air_sound_speed"],
+            density=air_density(self.pressure, v["air_temperature"]),
+        )
+
+    def cavity(self, u: FloatArray | None = None) -> tuple[Cavity, sp.csr_matrix]:
+        """The cavity and its coupling ``S`` (n_a, n_s) [m^2]; on the deformed shape ``u``.
+
+        With ``u`` the cavity nodes follow the structure: every cavity ring moves by the
+        displacement of the inner liner interpolated linearly in radius towards the rim (which
+        moves with the rim nodes, or not at all for a rigid rim), so a loaded tire has a
+        flattened cavity. Without ``u`` the reference (undeformed) cavity is returned (cached).
+        """
+        if u is None and self._cavity is not None:
+            return self._cavity
+        tm = self.tire_mesh
+        cavity_mesh = tm.cavity
+        if u is not None:
+            disp = u.reshape(-1, 2)
+            n = tm.angles.size
+            outer = disp[self.mesh.node_sets["inner_liner"]]
+            inner = (
+                disp[self.mesh.node_sets["rim_surface"]]
+                if tm.rim == "flexible"
+                else np.zeros((n, 2))
+            )
+            radii = np.hypot(cavity_mesh.nodes[:, 0], cavity_mesh.nodes[:, 1]).reshape(-1, n)
+            share = (radii - radii[0]) / (radii[-1] - radii[0])
+            moved = cavity_mesh.nodes.reshape(-1, n, 2) + (
+                share[..., None] * outer[None] + (1.0 - share[..., None]) * inner[None]
+            )
+            cavity_mesh = dataclasses.replace(cavity_mesh, nodes=moved.reshape(-1, 2))
+        cavity = Cavity(cavity_mesh, "air", self.air(), self.section.cavity_width)
+        positions = self.X if u is None else self.X + u.reshape(-1, 2)
+        boundaries = ["outer_surface"] + (["inner_surface"] if tm.rim == "flexible" else [])
+        coupling = sp.csr_matrix((cavity.n_dofs, self.n_structure))
+        for boundary in boundaries:
+            pairs = conforming_pairs(cavity, boundary, positions, tolerance=1e-7)
+            coupling = coupling + coupling_matrix(
+                positions, pairs, cavity, boundary, tolerance=1e-7
+            )
+        result = (cavity, sp.csr_matrix(coupling))
+        if u is None:
+            self._cavity = result
+        return result
+
+    # ------------------------------------------------------------------ contact
+
+    def road_contact(
+        self,
+        road: Road,
+        deflection: float,
+        *,
+        speed: float = 0.0,
+        start: float = 0.0,
+        reference_height: float = 0.0,
+        averaging: float | None = None,
+    ) -> RoadContact:
+        """Contact of the tread window with ``road``, raised ``deflection`` above the tread.
+
+        The road's height ``reference_height`` [m] sits at the inflated tread bottom when
+        ``deflection = 0``. The contact sees the road averaged over the window node spacing
+        (:class:`~tiremodels.road.AveragedRoad`): features shorter than the spacing cannot be
+        resolved, and the average has the continuous slope the contact tangent needs. A road
+        run passes ``averaging`` = twice the road travel per time step: road content the time
+        step cannot resolve is filtered out the same way (above ``1 / (2 h)`` Hz).
+        """
+        offset = -self.inflated_radius() - reference_height + deflection
+        width = max(self.road_averaging, 0.0 if averaging is None else averaging)
+        seen = road if isinstance(road, FlatRoad) else AveragedRoad(road, width)
+        return RoadContact(
+            road=seen,
+            nodes=self.contact_nodes,
+            penalty=self.values["contact_penalty"],
+            road_offset=offset,
+            speed=speed,
+            start=start,
+            friction=self.values["friction"],
+            slip_regularisation=self.values["friction_slip_velocity"],
+            thickness=self.section.tread_width,
+            segments=self.mesh.blocks["tread_surface"],
+            gap=self.options.gap,
+            penalty_smoothing=self.values["contact_smoothing"],
+        )
+
+    def material_velocity(self, u: FloatArray, rate: FloatArray, omega: float) -> FloatArray:
+        """Material velocity at the contact nodes in the spatial frame [m/s].
+
+        ``v = u_t + w(X) + Omega du/dphi`` with ``w = Omega (z, -x)``; only the x components of
+        the contact nodes are filled (what friction needs).
+        """
+        velocity = np.zeros(self.n_structure)
+        ids = self.contact_nodes
+        velocity[2 * ids] = rate[2 * ids] + omega * self.X[ids, 1]
+        velocity += omega * (self._convective @ u)
+        return velocity
+
+    def contact_forces(
+        self,
+        contact: RoadContact,
+        u: FloatArray,
+        rate: FloatArray,
+        omega: float,
+        time: float,
+    ) -> tuple[ContactState, sp.csr_matrix, sp.csr_matrix | None]:
+        """Contact state with the tangents wrt ``u`` (incl. the convective slip) and ``u_t``."""
+        state = contact.forces(u, self.X, time, velocity=self.material_velocity(u, rate, omega))
+        tangent = state.tangent
+        if state.velocity_tangent is not None:
+            tangent = sp.csr_matrix(tangent + omega * (state.velocity_tangent @ self._convective))
+        return state, tangent, state.velocity_tangent
+
+    # ------------------------------------------------------------------ steady states
+
+    def _steady_system(
+        self,
+        structure: _Structure,
+        omega: float,
+        contact: RoadContact | None,
+    ) -> Callable[[FloatArray], tuple[FloatArray, sp.csr_matrix]]:
+        _, K_omega, f_cf = self.ale.matrices(omega)
+        zero = np.zeros(self.n_structure)
+
+        def system(u: FloatArray) -> tuple[FloatArray, sp.csr_matrix]:
+            residual, tangent = structure(u)
+            residual = residual - K_omega @ u - f_cf
+            tangent = tangent - K_omega
+            if contact is not None:
+                state, contact_tangent, _ = self.contact_forces(contact, u, zero, omega, 0.0)
+                residual = residual + state.residual
+                tangent = tangent + contact_tangent
+            return residual, sp.csr_matrix(tangent)
+
+        return system
+
+    def solve_state(
+        self,
+        road: Road,
+        deflection: float,
+        *,
+        omega: float = 0.0,
+        speed: float = 0.0,
+        start: float = 0.0,
+        reference_height: float = 0.0,
+        guess: LoadedState | None = None,
+    ) -> LoadedState:
+        """Static (``omega = speed = 0``) or steady-rolling state at a given deflection.
+
+        The road is raised (and the spin ramped) from ``guess`` to ``deflection`` [m] and
+        ``omega`` [rad/s] by load stepping with cutbacks; without a guess from the inflated tire
+        just touching the road at rest.
+        """
+        structure = _Structure(self.assembler)
+        final = self.road_contact(
+            road, deflection, speed=speed, start=start, reference_height=reference_height
+        )
+        start_u = self.inflated() if guess is None else guess.u
+        start_deflection = 0.0 if guess is None else guess.deflection
+        start_omega = 0.0 if guess is None else guess.omega
+
+        def ramp(u: FloatArray, factor: float) -> tuple[FloatArray, sp.csr_matrix]:
+            contact = dataclasses.replace(
+                final,
+                road_offset=final.road_offset - (1.0 - factor) * (deflection - start_deflection),
+            )
+            spin = start_omega + factor * (omega - start_omega)
+            return self._steady_system(structure, spin, contact)(u)
+
+        u = load_stepping(
+            ramp,
+            start_u,
+            steps=3 if guess is None else 1,
+            fixed=self.fixed,
+            tolerance=self.options.tolerance,
+        )
+        state, _, _ = self.contact_forces(final, u, np.zeros(self.n_structure), omega, 0.0)
+        force = self.axle_force(u, np.zeros(self.n_structure), np.zeros(self.n_structure), omega)
+        return LoadedState(u, deflection, omega, speed, state, force)
+
+    def press_to_load(
+        self,
+        road: Road,
+        load: float,
+        *,
+        omega: float = 0.0,
+        speed: float = 0.0,
+        start: float = 0.0,
+        reference_height: float = 0.0,
+        guess: LoadedState | None = None,
+        stiffness_guess: float = 2.0e5,
+    ) -> LoadedState:
+        """The state whose vertical contact force equals ``load`` [N] (secant on deflection).
+
+        Raises
+        ------
+        ConvergenceError
+            If the load is not reached within 20 secant steps.
+        """
+        require_positive("load", load, "N")
+        options: dict[str, Any] = dict(
+            omega=omega, speed=speed, start=start, reference_height=reference_height
+        )
+        state = (
+            guess
+            if guess is not None
+            else self.solve_state(road, load / stiffness_guess, **options)
+        )
+        if guess is not None:
+            state = self.solve_state(road, guess.deflection, guess=guess, **options)
+        previous: LoadedState | None = None
+        for _ in range(20):
+            fz = state.contact.total_force[1]
+            if abs(fz - load) <= LOAD_TOLERANCE * load:
+                return state
+            if previous is None:
+                slope = stiffness_guess
+            else:
+                dfz = fz - previous.contact.total_force[1]
+                dd = state.deflection - previous.deflection
+                slope = dfz / dd if abs(dd) > 0 and dfz > 0 else stiffness_guess
+            step = float(np.clip((load - fz) / slope, -0.5 * state.deflection, 0.02))
+            previous = state
+            state = self.solve_state(
+                road,
+                state.deflection + step,
+                guess=state,
+                **options,
+            )
+        raise ConvergenceError(
+            f"vertical force {state.contact.total_force[1]:.6g} N did not reach {load:.6g} N",
+            step=state.deflection,
+        )
+
+    # ------------------------------------------------------------------ axle reaction
+
+    def axle_force(
+        self,
+        u: FloatArray,
+        rate: FloatArray,
+        acceleration: FloatArray,
+        omega: float,
+        structure: _Structure | None = None,
+    ) -> tuple[float, float]:
+        """Axle force of the road on the tire ``(Fx, Fz)`` [N] from the reaction at the axle.
+
+        The rim (or the hub) holds the fixed dofs; its force on the tire is the residual there,
+        ``R = M a + (C + G) v + f_int - K_Omega u - f_cf`` on the fixed rows, and the axle force
+        of the rig convention is ``-sum R``.
+        """
+        return self._reaction(u, rate, acceleration, omega, structure)[:2]
+
+    def _reaction(
+        self,
+        u: FloatArray,
+        rate: FloatArray,
+        acceleration: FloatArray,
+        omega: float,
+        structure: _Structure | None = None,
+    ) -> tuple[float, float, float]:
+        if structure is None or structure.u0 is None:
+            internal = self.assembler.assemble(u, elements=self._touching, tangent=False).residual
+        else:
+            internal = structure(u, tangent=False)[0]
+        G, K_omega, f_cf = self.ale.matrices(omega)
+        fixed = self.fixed
+        rows = (
+            internal[fixed]
+            + (self.mass @ acceleration)[fixed]
+            + ((self.damping() + G) @ rate)[fixed]
+            - (K_omega @ u)[fixed]
+            - f_cf[fixed]
+        )
+        reaction = rows.reshape(-1, 2)
+        position = self.X[self.fixed_nodes] + u.reshape(-1, 2)[self.fixed_nodes]
+        fx = -float(reaction[:, 0].sum())
+        fz = -float(reaction[:, 1].sum())
+        my = -float(np.sum(position[:, 1] * reaction[:, 0] - position[:, 0] * reaction[:, 1]))
+        return fx, fz, my
+
+    # ------------------------------------------------------------------ free rolling
+
+    def free_rolling(self, load: float, speed: float, road: Road | None = None) -> LoadedState:
+        """Steady rolling at ``speed`` [m/s] and ``load`` [N] with the spin where ``Fx = 0``."""
+        require_positive("speed", speed, "m/s")
+        flat = FlatRoad() if road is None else road
+        static = self.press_to_load(flat, load)
+        radius = self.inflated_radius() - static.deflection / 3.0
+        omegas = [speed / radius, speed / radius * 1.001]
+        states = []
+        state = static
+        for omega in omegas:
+            state = self.press_to_load(flat, load, omega=omega, speed=speed, guess=state)
+            states.append(state)
+        for _ in range(15):
+            f0, f1 = states[-2].force[0], states[-1].force[0]
+            if abs(f1) <= 1e-3 * load:
+                return states[-1]
+            w0, w1 = states[-2].omega, states[-1].omega
+            omega = w1 - f1 * (w1 - w0) / (f1 - f0) if f1 != f0 else w1 * 1.001
+            state = self.press_to_load(flat, load, omega=omega, speed=speed, guess=states[-1])
+            states.append(state)
+        raise ConvergenceError(
+            f"free rolling: Fx = {states[-1].force[0]:.4g} N at omega = {states[-1].omega:.6g}"
+        )
+
+    # ------------------------------------------------------------------ road run
+
+    def road_run(
+        self,
+        road: Road,
+        speed: float,
+        load: float,
+        duration: float,
+        sample_rate: float,
+        start: float = 0.0,
+    ) -> RoadRunOutput:
+        """Roll at ``speed`` over ``road`` with the axle locked after pressing to ``load``.
+
+        The steady free-rolling state at ``load`` is found on a flat road at the local mean
+        level of ``road`` around ``start``; the axle is locked there and the spin held. The run
+        begins ``lead_in`` seconds early on a lead-in that blends from that flat level into the
+        road (cosine taper), so the tire rolls onto the road from an exact steady state; the
+        recorded time ``t = 0`` has the road coordinate ``start`` under the axle. The equations
+        of motion are integrated with ``substeps`` generalized-alpha steps per output sample.
+        """
+        free = self.free_rolling(load, speed)
+        omega = free.omega
+        window = float(np.max(np.abs(self.X[self.contact_nodes, 0])))
+        lead_time = self.options.lead_in
+        lead = speed * lead_time
+        first = start - lead
+        probe = np.linspace(start - 0.5, start + 0.5, 1001)
+        level = float(np.mean(road.height(probe)))
+        blended = LeadInRoad(
+            road,
+            level=level,
+            flat_until=first + window,
+            road_from=max(first + window + 0.1, start - lead / 3.0),
+        )
+        step = 1.0 / (sample_rate * self.options.substeps)
+        contact = self.road_contact(
+            blended,
+            free.deflection,
+            speed=speed,
+            start=first,
+            reference_height=level,
+            averaging=2.0 * speed * step,
+        )
+        state = free
+        structure = _Structure(
+            self.assembler, state.u if self.options.structure == "linearised" else None
+        )
+        n_s = self.n_structure
+        G, K_omega, f_cf = self.ale.matrices(omega)
+        C = self.damping()
+        if self.options.cavity:
+            cavity, S = self.cavity(state.u)
+            rho = cavity.air.density
+            G_a, K_ga = cavity.convection(-omega)  # the air swirls with the tire (clockwise)
+            n_a = cavity.n_dofs
+            mass = _blocks([[self.mass, None], [S, cavity.mass / rho]])
+            damping = _blocks([[C + G, None], [None, G_a / rho]])
+            acoustic = sp.csr_matrix((cavity.stiffness + K_ga) / rho)
+        else:
+            n_a = 0
+            S = sp.csr_matrix((0, n_s))
+            mass = self.mass
+            damping = sp.csr_matrix(C + G)
+            acoustic = sp.csr_matrix((0, 0))
+        size = n_s + n_a
+        minus_coupling_t = sp.csr_matrix(-S.T)
+
+        def internal(z: FloatArray) -> tuple[FloatArray, sp.csr_matrix]:
+            u = z[:n_s]
+            residual, tangent = structure(u)
+            top = residual - K_omega @ u - f_cf
+            top_tangent = tangent - K_omega
+            if n_a == 0:
+                return top, sp.csr_matrix(top_tangent)
+            p = z[n_s:]
+            return (
+                np.concatenate([top + minus_coupling_t @ p, acoustic @ p]),
+                _blocks([[top_tangent, minus_coupling_t], [None, acoustic]]),
+            )
+
+        def contact_force(
+            z: FloatArray, rate: FloatArray, time: float
+        ) -> tuple[FloatArray, sp.csr_matrix, sp.csr_matrix | None]:
+            state_c, tangent, velocity_tangent = self.contact_forces(
+                contact, z[:n_s], rate[:n_s], omega, time
+            )
+            if n_a == 0:
+                return state_c.residual, tangent, velocity_tangent
+            pad = sp.csr_matrix((n_a, n_a))
+            full_velocity = (
+                None
+                if velocity_tangent is None
+                else _blocks([[velocity_tangent, None], [None, pad]])
+            )
+            return (
+                np.concatenate([state_c.residual, np.zeros(n_a)]),
+                _blocks([[tangent, None], [None, pad]]),
+                full_velocity,
+            )
+
+        h = 1.0 / (sample_rate * self.options.substeps)
+        steps = round(duration / h)
+        if steps < 2:
+            raise ValueError(
+                f"duration = {duration:.6g} s at {sample_rate:.6g} Hz gives {steps} steps (>= 2)"
+            )
+        lead_steps = math.ceil(lead_time / h / self.options.substeps) * self.options.substeps
+        times = h * np.arange(steps + lead_steps + 1)  # time since the start of the lead-in
+        samples = np.arange(lead_steps, steps + lead_steps + 1, self.options.substeps)
+        n_out = samples.size
+        out = {key: np.zeros(n_out) for key in ("Fx", "Fz", "My", "normal")}
+
+        def record(
+            index: int, time: float, z: FloatArray, rate: FloatArray, acc: FloatArray
+        ) -> None:
+            if index < lead_steps or (index - lead_steps) % self.options.substeps:
+                return
+            k = (index - lead_steps) // self.options.substeps
+            u = z[:n_s]
+            fx, fz, my = self._reaction(u, rate[:n_s], acc[:n_s], omega, structure)
+            out["Fx"][k], out["Fz"][k], out["My"][k] = fx, fz, my
+            gaps = contact.gaps(self.X + u.reshape(-1, 2), time)
+            stiffness = contact.node_stiffness(self.X)
+            out["normal"][k] = float(np.sum(stiffness * np.maximum(-gaps, 0.0)))
+
+        z0 = np.concatenate([state.u, np.zeros(n_a)])
+        history = integrate(
+            mass,
+            damping,
+            internal,
+            lambda _t: np.zeros(size),
+            z0,
+            np.zeros(size),
+            times,
+            scheme=GeneralizedAlpha(self.options.spectral_radius),
+            fixed=self.fixed,
+            tolerance=self.options.tolerance,
+            progress=self.options.progress,
+            state_force=contact_force,
+            max_cutbacks=5,
+            callback=record,
+            store=False,
+        )
+        t_out = times[samples] - times[lead_steps]
+        return RoadRunOutput(
+            t=t_out,
+            x=start + speed * t_out,
+            Fx=out["Fx"],
+            Fz=out["Fz"],
+            My=out["My"],
+            contact_normal_force=out["normal"],
+            iterations=np.asarray(history.iterations[samples], dtype=np.int64),
+            state=state,
+        )
+
+    # ------------------------------------------------------------------ modes
+
+    def structural_tangent(self, state: LoadedState | None) -> sp.csr_matrix:
+        """Tangent stiffness at a state (with its contact, normal part only) [N/m]."""
+        if state is None:
+            out = self.assembler.assemble(self.inflated())
+            assert out.tangent is not None
+            return sp.csr_matrix(out.tangent)
+        out = self.assembler.assemble(state.u)
+        assert out.tangent is not None
+        _, K_omega, _ = self.ale.matrices(state.omega)
+        return sp.csr_matrix(out.tangent - K_omega + state.contact.tangent)
