@@ -509,3 +509,33 @@ def test_plot_road_draws_on_given_axes_in_millimetres() -> None:
     returned = plot_road(cleat, x=[0.0, 0.05, 0.2], ax=axes)
     assert returned is figure
     np.testing.assert_allclose(np.asarray(axes.lines[0].get_ydata(), dtype=float), [10, 10, 0])
+
+
+def test_averaged_road_keeps_linear_profiles_and_attenuates_short_waves() -> None:
+    from tiremodels.road import AveragedRoad, SampledRoad
+
+    x = np.linspace(0.0, 2.0, 2001)
+    ramp = SampledRoad(x, 0.01 * x)
+    averaged = AveragedRoad(ramp, 0.02)
+    inside = np.linspace(0.1, 1.9, 50)
+    assert np.allclose(averaged.height(inside), 0.01 * inside, atol=1e-12)
+    wavelength, width = 0.05, 0.02
+    wave = SampledRoad(
+        np.linspace(0.0, 2.0, 20001), np.sin(2 * np.pi * np.linspace(0, 2, 20001) / wavelength)
+    )
+    amplitude = np.max(np.abs(AveragedRoad(wave, width).height(np.linspace(0.5, 1.5, 2001))))
+    expected = abs(np.sinc(width / wavelength))  # box average: sin(pi w / l) / (pi w / l)
+    assert amplitude == pytest.approx(expected, abs=2e-3)
+
+
+def test_averaged_cleat_has_a_continuous_slope() -> None:
+    from tiremodels.road import AveragedRoad, TrapezoidCleat
+
+    cleat = AveragedRoad(
+        TrapezoidCleat(height=0.01, top_length=0.05, ramp_length=0.01, start=1.0), 0.01
+    )
+    x = np.linspace(0.98, 1.09, 11001)
+    slope = np.gradient(cleat.height(x), x)
+    # the raw cleat's slope jumps by 1 at its kinks; the 24-point average by <= 6.4 % of that
+    assert np.max(np.abs(np.diff(slope))) < 0.07
+    assert "averaged over 10 mm" in cleat.describe()

@@ -97,7 +97,7 @@ _TOP_KEYS = ("study", "model", "rig", "roads", "cases", "response", "comparisons
 _STUDY_KEYS = ("kind", "name", "title", "description", "fidelity", "tire")
 _RIG_KEYS = ("load", "speed_kph", "duration", "settle", "sample_rate", "axle", "start")
 _CASE_RIG_KEYS = ("load", "speed_kph")
-_ROAD_KEYS = ("name", "spec", "note")
+_ROAD_KEYS = ("name", "spec", "note", "optional")
 _CASE_KEYS = ("name", "parameters", "options", "rig")
 _RESPONSE_KEYS = ("signals", "f_min", "f_max", "segment", "resolution", "overlap", "window")
 _COMPARISON_KEYS = ("name", "title", "cases", "signal", "roads", "band", "expect")
@@ -252,6 +252,8 @@ class ComparisonSpec:
     comparisons: tuple[Overlay, ...]
     source: str
     kind: Literal["comparison"] = "comparison"
+    #: Optional roads left out because their file is missing: ``(name, reason)``.
+    skipped_roads: tuple[tuple[str, str], ...] = ()
 
     @property
     def run_count(self) -> int:
@@ -426,8 +428,12 @@ def _road_spec_near(spec: str, folder: Path) -> str:
     return spec
 
 
-def _parse_roads(data: Mapping[str, Any], source: str, folder: Path) -> tuple[RoadSpec, ...]:
+def _parse_roads(
+    data: Mapping[str, Any], source: str, folder: Path
+) -> tuple[tuple[RoadSpec, ...], tuple[tuple[str, str], ...]]:
+    """The roads, and the optional roads skipped because their file is missing (name, why)."""
     roads: list[RoadSpec] = []
+    skipped: list[tuple[str, str]] = []
     entries = _tables(data, "roads", source)
     if not entries:
         raise _fail(source, "roads", "needs at least one [[roads]] entry (name, spec)")
@@ -436,9 +442,18 @@ def _parse_roads(data: Mapping[str, Any], source: str, folder: Path) -> tuple[Ro
         _check_keys(entry, _ROAD_KEYS, where, source)
         name = _name(entry, where, source, None)
         spec = _road_spec_near(_text(entry, "spec", f"{where}.spec", source, None), folder)
+        optional = entry.get("optional", False)
+        if not isinstance(optional, bool):
+            raise _fail(source, f"{where}.optional", f"= {optional!r} must be true or false")
         try:
             parse_road_spec(spec)
-        except (ValueError, OSError) as error:
+        except OSError as error:
+            if not optional:
+                raise _fail(source, f"{where}.spec", str(error)) from error
+            logger.warning("%s: optional road %r skipped: %s", source, name, error)
+            skipped.append((name, str(error)))
+            continue
+        except ValueError as error:
             raise _fail(source, f"{where}.spec", str(error)) from error
         note = entry.get("note", "")
         if not isinstance(note, str):
@@ -446,7 +461,9 @@ def _parse_roads(data: Mapping[str, Any], source: str, folder: Path) -> tuple[Ro
         if any(road.name == name for road in roads):
             raise _fail(source, f"{where}.name", f"= {name!r} is used by another road")
         roads.append(RoadSpec(name=name, spec=spec, note=note))
-    return tuple(roads)
+    if not roads:
+        raise _fail(source, "roads", "every road is optional and missing: nothing to run")
+    return tuple(roads), tuple(skipped)
 
 
 def _parse_cases(
@@ -589,6 +606,7 @@ def _parse_comparisons(
     cases: Sequence[CaseSpec],
     roads: Sequence[RoadSpec],
     response: ResponseSettings,
+    skipped: Sequence[str] = (),
 ) -> tuple[Overlay, ...]:
     entries = _tables(data, "comparisons", source)
     all_cases = tuple(case.name for case in cases)
@@ -636,6 +654,9 @@ def _parse_comparisons(
         chosen_roads = entry.get("roads", list(all_roads))
         if not isinstance(chosen_roads, list) or not chosen_roads:
             raise _fail(source, f"{where}.roads", f"= {chosen_roads!r} must be a non-empty list")
+        chosen_roads = [road for road in chosen_roads if road not in skipped]
+        if not chosen_roads:
+            continue  # every road of this comparison is an optional road that is missing
         for road in chosen_roads:
             if road not in all_roads:
                 raise _fail(
@@ -720,10 +741,12 @@ def parse_comparison(data: Mapping[str, Any], file: Path) -> ComparisonSpec:
     model_options = _table(data, "model", "model", source)
     _check_model_options(cls, fidelity, model_options, source)
     rig = _parse_rig(data, source)
-    roads = _parse_roads(data, source, file.parent)
+    roads, skipped = _parse_roads(data, source, file.parent)
     cases = _parse_cases(data, source, cls, fidelity)
     response = _parse_response(data, source, rig)
-    comparisons = _parse_comparisons(data, source, cases, roads, response)
+    comparisons = _parse_comparisons(
+        data, source, cases, roads, response, tuple(name for name, _ in skipped)
+    )
     return ComparisonSpec(
         name=_text(study, "name", "study.name", source, file.stem),
         title=_text(study, "title", "study.title", source, file.stem),
@@ -737,6 +760,7 @@ def parse_comparison(data: Mapping[str, Any], file: Path) -> ComparisonSpec:
         response=response,
         comparisons=comparisons,
         source=source,
+        skipped_roads=skipped,
     )
 
 
@@ -1500,6 +1524,9 @@ def _write_report(
             f"{Path(spec.tire).name}; {_rig_text(spec)}. {_psd_text(spec, resolution)}. "
             f"{len(runs) - reused} runs computed in {wall_time:.1f} s, {reused} reused from the "
             f"run store. Study file: {Path(spec.source).name}."
+            + "".join(
+                f" Optional road {name!r} skipped: {reason}." for name, reason in spec.skipped_roads
+            )
         ),
     )
     if not expectations.empty:

@@ -1107,7 +1107,7 @@ _OPTION = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=(.*)$")
 # --------------------------------------------------------------------------- filters
 
 #: Gauss-Legendre points and weights on [-1/2, 1/2] for :class:`AveragedRoad`.
-_AVERAGE_POINTS, _AVERAGE_WEIGHTS = np.polynomial.legendre.leggauss(12)
+_AVERAGE_POINTS, _AVERAGE_WEIGHTS = np.polynomial.legendre.leggauss(24)
 _AVERAGE_POINTS = 0.5 * _AVERAGE_POINTS
 _AVERAGE_WEIGHTS = 0.5 * _AVERAGE_WEIGHTS
 
@@ -1118,16 +1118,18 @@ class AveragedRoad(_Plottable):
 
     A contact discretised with nodes a distance ``d`` apart cannot resolve road features shorter
     than ``d``; averaging over about that length removes the slope jumps of cleat edges and
-    sampled profiles (the average of a kinked profile has a continuous slope), which penalty
-    contact with slope and curvature terms needs. Wavelengths ``lambda`` are attenuated by
-    ``sinc(w / lambda)``, 1 - (pi w / lambda)^2 / 6 for long ones.
+    sampled profiles (the exact average of a kinked profile has a continuous slope), which
+    penalty contact with slope and curvature terms needs. The average is taken with a 24-point
+    Gauss-Legendre rule, so a kink of the road leaves slope jumps of at most 6.4 % of its own
+    (the largest weight) as it passes the quadrature points. Wavelengths ``lambda`` are
+    attenuated by ``sinc(w / lambda)``, 1 - (pi w / lambda)^2 / 6 for long ones.
 
     Parameters
     ----------
     road : Road
         The road to average.
     width : float
-        Averaging length [m], > 0 (12-point Gauss-Legendre rule over each window).
+        Averaging length [m], > 0.
     """
 
     road: Road

@@ -531,3 +531,32 @@ def test_normal_gap_projects_onto_the_corners_of_a_cleat() -> None:
 def test_invalid_gap_names_the_field() -> None:
     with pytest.raises(ValueError, match="gap"):
         RoadContact(road=FlatRoad(), nodes=[0], penalty=1.0, gap="closest")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("gap", ["vertical", "normal"])
+def test_smoothed_penalty_tangent_is_the_finite_difference_jacobian(gap: str) -> None:
+    X, u, velocity, bottom = strip_with_mixed_contact(WavyRoad())
+    contact = RoadContact(
+        road=WavyRoad(), nodes=bottom, penalty=1e9, speed=0.01, start=0.02, friction=0.6,
+        slip_regularisation=0.05, gap=gap, penalty_smoothing=3e-3,  # type: ignore[arg-type]
+    )  # fmt: skip
+    state = contact.forces(u, X, 0.4, velocity)
+    analytic = state.tangent.toarray()
+    numeric = finite_difference_jacobian(contact, u, X, 0.4, velocity, 1e-8)
+    assert np.max(np.abs(analytic - numeric)) / np.max(np.abs(analytic)) < 1e-5
+
+
+def test_smoothed_penalty_is_c1_and_offset_by_half_the_smoothing_beyond_it() -> None:
+    contact = RoadContact(
+        road=FlatRoad(), nodes=[0], penalty=1e9, penalty_kind="per_node", penalty_smoothing=1e-4
+    )
+    X = np.array([[0.0, 0.0], [0.1, 0.0]])
+    depths = np.array([-1e-5, 0.0, 5e-5, 1e-4, 3e-4])
+    forces = []
+    for depth in depths:
+        u = np.zeros(4)
+        u[1] = -depth
+        forces.append(contact.forces(u, X).normal_forces[0])
+    assert forces[0] == 0.0 and forces[1] == 0.0
+    assert forces[2] == pytest.approx(1e9 * 5e-5**2 / 2e-4)  # quadratic onset
+    assert forces[4] == pytest.approx(1e9 * (3e-4 - 5e-5))  # linear, shifted by s / 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -11,11 +12,14 @@ import scipy.sparse.linalg as spla
 from tiremodels.fe.assembly import Assembler, ElementGroup
 from tiremodels.fe.elements import (
     Formulation,
+    line2_inflated_membrane,
     line2_pressure,
+    line2_spring,
     line2_truss,
     quad4_internal,
     quad4_mass,
 )
+from tiremodels.fe.errors import InadmissibleStateError
 from tiremodels.fe.materials import Material, NeoHookean, SaintVenantKirchhoff
 from tiremodels.fe.mesh import Mesh, annulus, rectangle
 
@@ -246,3 +250,75 @@ def test_fbar_removes_volumetric_locking_of_a_pressurised_thick_cylinder() -> No
     full, _ = _pressurised_cylinder_inner_displacement("full")
     assert fbar == pytest.approx(exact, rel=0.01)
     assert full < 0.5 * exact  # full integration locks for K / mu = 1000
+
+
+# ------------------------------------------------------------------ springs and sidewall membranes
+
+MEMBRANE_SEGMENTS = np.array([[[0.0, 0.22], [0.0, 0.30]], [[0.01, 0.22], [0.012, 0.305]]])
+
+
+def test_spring_tangent_and_energy_gradient_match_finite_differences() -> None:
+    rng = np.random.default_rng(4)
+    u = 1e-3 * rng.standard_normal(SEGMENTS.shape)
+
+    def residual(disp: np.ndarray) -> np.ndarray:
+        return line2_spring(SEGMENTS, disp, [3e4, 5e4], [1e4, 2e3]).residual
+
+    def energy(disp: np.ndarray) -> np.ndarray:
+        return line2_spring(SEGMENTS, disp, [3e4, 5e4], [1e4, 2e3]).energy[:, None]
+
+    out = line2_spring(SEGMENTS, u, [3e4, 5e4], [1e4, 2e3])
+    assert _relative_error(out.tangent, _jacobian_fd(residual, u, 1e-7)) < 1e-8
+    assert _relative_error(out.residual, _jacobian_fd(energy, u, 1e-7)[:, 0]) < 1e-7
+
+
+def test_spring_has_its_rates_along_and_across_the_element() -> None:
+    coords = np.array([[[0.0, 0.0], [0.0, 0.1]]])  # along z
+    along = np.array([[[0.0, 0.0], [0.0, 1e-3]]])
+    across = np.array([[[0.0, 0.0], [1e-3, 0.0]]])
+    assert line2_spring(coords, along, 3e4, 1e4).residual[0, 3] == pytest.approx(30.0)
+    assert line2_spring(coords, across, 3e4, 1e4).residual[0, 2] == pytest.approx(10.0)
+
+
+def test_membrane_tangent_and_energy_gradient_match_finite_differences() -> None:
+    rng = np.random.default_rng(5)
+    u = 2e-3 * rng.standard_normal(MEMBRANE_SEGMENTS.shape)
+    args = (2.0e5, [0.10, 0.11], [0.02, 0.015], [0.006, 0.0])
+
+    def residual(disp: np.ndarray) -> np.ndarray:
+        return line2_inflated_membrane(MEMBRANE_SEGMENTS, disp, *args).residual
+
+    def energy(disp: np.ndarray) -> np.ndarray:
+        return line2_inflated_membrane(MEMBRANE_SEGMENTS, disp, *args).energy[:, None]
+
+    out = line2_inflated_membrane(MEMBRANE_SEGMENTS, u, *args)
+    assert _relative_error(out.tangent, _jacobian_fd(residual, u, 1e-7)) < 1e-6
+    assert _relative_error(out.residual, _jacobian_fd(energy, u, 1e-8)[:, 0]) < 1e-6
+    assert np.allclose(out.tangent, out.tangent.transpose(0, 2, 1))
+
+
+def test_membrane_over_a_half_circle_pulls_nothing_and_encloses_half_a_disc() -> None:
+    # a semicircular meridian of length l over the chord 2 l / pi: tangents perpendicular to
+    # the chord (no pull), area pi rho^2 / 2 with rho = l / pi
+    length, p, depth = 0.1, 2.0e5, 0.01
+    chord = 2.0 * length / math.pi
+    coords = np.array([[[0.0, 0.0], [0.0, chord]]])
+    out = line2_inflated_membrane(coords, np.zeros_like(coords), p, length, depth)
+    rho = length / math.pi
+    assert out.energy[0] == pytest.approx(-p * depth * math.pi * rho**2 / 2.0, rel=1e-10)
+    assert np.max(np.abs(out.residual)) < 1e-9 * p * depth * length
+
+
+def test_membrane_force_and_stiffness_are_proportional_to_the_pressure() -> None:
+    coords = np.array([[[0.0, 0.22], [0.0, 0.30]]])
+    low = line2_inflated_membrane(coords, np.zeros_like(coords), 2.0e5, 0.1, 0.01)
+    high = line2_inflated_membrane(coords, np.zeros_like(coords), 2.5e5, 0.1, 0.01)
+    assert np.allclose(high.residual, 1.25 * low.residual)
+    assert np.allclose(high.tangent, 1.25 * low.tangent)
+    assert low.residual[0, 3] > 0.0  # the chord pulls the belt node towards the bead
+
+
+def test_a_membrane_pulled_straight_is_inadmissible() -> None:
+    coords = np.array([[[0.0, 0.0], [0.0, 0.1]]])
+    with pytest.raises(InadmissibleStateError, match="pulled straight"):
+        line2_inflated_membrane(coords, np.zeros_like(coords), 2.0e5, 0.1, 0.01)

@@ -443,3 +443,55 @@ def test_integrate_sparse_bar_keeps_fixed_ends_and_follows_its_first_mode() -> N
         history.displacement[-1], 1e-4 * modes[:, 0], atol=1e-4 * 2e-3 * np.abs(modes).max()
     )
     assert np.all(history.iterations[1:] == 1)  # linear: one Newton iteration per step
+
+
+def test_a_state_force_acts_like_the_same_internal_force() -> None:
+    # the cubic spring once as internal force, once as a (u, v, t) state force with a damper
+    times = np.linspace(0.0, 2.0, 201)
+    zero = no_load(1)
+
+    def nothing(u: Vector) -> tuple[Vector, Vector]:
+        return np.zeros(1), np.zeros((1, 1))
+
+    def spring_and_damper(u: Vector, v: Vector, t: float) -> tuple[Vector, Vector, Vector]:
+        force, tangent = cubic_spring(u)
+        return force + 0.3 * v, tangent, np.array([[0.3]])
+
+    reference = integrate(
+        np.eye(1), 0.3 * np.eye(1), cubic_spring, zero, [1.0], [0.0], times,
+        scheme=GeneralizedAlpha(0.8),
+    )  # fmt: skip
+    history = integrate(
+        np.eye(1), None, nothing, zero, [1.0], [0.0], times, scheme=GeneralizedAlpha(0.8),
+        state_force=spring_and_damper,
+    )  # fmt: skip
+    assert np.allclose(history.displacement, reference.displacement, atol=1e-10)
+
+
+def test_cutbacks_halve_a_step_that_newton_cannot_take() -> None:
+    times = np.array([0.0, 1.0])  # one long step of a stiff cubic spring
+
+    def stiff(u: Vector) -> tuple[Vector, Vector]:
+        return 400.0 * u**3 + u, np.diag(1200.0 * u**2 + 1.0)
+
+    with pytest.raises(ConvergenceError):
+        integrate(np.eye(1), None, stiff, no_load(1), [1.0], [0.0], times, max_iterations=4)
+    history = integrate(
+        np.eye(1), None, stiff, no_load(1), [1.0], [0.0], times, max_iterations=4,
+        max_cutbacks=6,
+    )  # fmt: skip
+    assert history.iterations[1] > 4  # spent over several sub-steps
+    assert np.isfinite(history.displacement[-1]).all()
+
+
+def test_callback_sees_every_step_and_store_false_keeps_two_rows() -> None:
+    seen: list[tuple[int, float]] = []
+    times = np.linspace(0.0, 1.0, 11)
+    history = integrate(
+        np.eye(1), None, linear_spring, no_load(1), [1.0], [0.0], times, store=False,
+        callback=lambda i, t, u, v, a: seen.append((i, t)),
+    )  # fmt: skip
+    assert [i for i, _ in seen] == list(range(11))
+    assert history.displacement.shape == (2, 1)
+    full = integrate(np.eye(1), None, linear_spring, no_load(1), [1.0], [0.0], times)
+    assert np.allclose(history.displacement[-1], full.displacement[-1])

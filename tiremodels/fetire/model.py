@@ -317,7 +317,10 @@ class FETire(TireModel):
             frequencies, complex_modes = gyroscopic_modes(
                 stiffness, G, system.mass, count, shift=0.0, fixed=system.fixed
             )
-            shapes = np.real(complex_modes)
+            # a complex mode has an arbitrary phase: turn its largest component real first
+            peak = np.argmax(np.abs(complex_modes), axis=0)
+            phase = complex_modes[peak, np.arange(complex_modes.shape[1])]
+            shapes = np.real(complex_modes * np.exp(-1j * np.angle(phase))[None, :])
         else:
             frequencies, shapes = eigenmodes(
                 stiffness, system.mass, count, shift=-1.0, fixed=system.fixed
@@ -343,7 +346,7 @@ class FETire(TireModel):
         return ModalResult(
             rig=rig, model=self.describe(), modes=modes,
             info={"structure": "rim fixed, tangent at the inflated (loaded, rolling) state; "
-                  "loaded: normal contact stiffness, no friction",
+                  "loaded: the contact tangent of the state (rolling: with its friction terms)",
                   "cavity": "rigid-walled cavity on the deformed shape, air swirling with the "
                   "tire when rolling; structure and cavity modes are computed uncoupled",
                   "damping_ratio": "Rayleigh damping of the structure; NaN for the cavity"},
@@ -353,7 +356,7 @@ class FETire(TireModel):
         self, state: LoadedState | None, omega: float, max_frequency: float
     ) -> list[dict[str, Any]]:
         system = self.system
-        cavity, _ = system.cavity(None if state is None else state.u)
+        cavity = system.cavity(None if state is None else state.u).cavity
         frequencies, modes = cavity.modes(7, omega=-omega)
         rows = []
         for k, frequency in enumerate(frequencies):

@@ -21,7 +21,7 @@ import logging
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Literal, cast
+from typing import Any, Literal, NamedTuple, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -41,6 +41,7 @@ from tiremodels.properties import TireProperties
 from tiremodels.road import AveragedRoad, FlatRoad, Road
 
 __all__ = [
+    "CavityCoupling",
     "FETireOptions",
     "LeadInRoad",
     "LoadedState",
@@ -221,6 +222,30 @@ def _blocks(rows: list[list[Any]]) -> sp.csr_matrix:
     return sp.csr_matrix(cast(Any, sp.bmat(rows, format="csr")))
 
 
+class CavityCoupling(NamedTuple):
+    """The cavity of a state and how it couples to the structure (see ``TireSystem.cavity``)."""
+
+    cavity: Cavity
+    coupling: sp.csr_matrix
+    rim_force: FloatArray | None
+
+
+def _boundary_force(cavity: Cavity, boundary: str, width: float) -> FloatArray:
+    """``R`` (2, n_a) [m^2]: ``R p`` is the resultant of the pressure on a cavity boundary.
+
+    The pressure pushes out of the cavity, along the right normal of the boundary segments
+    (traversed with the cavity on their left); linear pressure along each segment.
+    """
+    segments = cavity.mesh.blocks[boundary]
+    X = cavity.mesh.nodes[segments]
+    tangent = X[:, 1] - X[:, 0]
+    normal = np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)  # right normal, length L
+    force = np.zeros((2, cavity.n_dofs))
+    for end in range(2):
+        np.add.at(force.T, segments[:, end], 0.5 * width * normal)
+    return force
+
+
 class _Structure:
     """Internal force of the structure with its tangent: nonlinear, or linearised about ``u0``."""
 
@@ -289,7 +314,9 @@ class TireSystem:
         self.road_averaging = options.density.window_spacing
         self._inflated: FloatArray | None = None
         self._damping: sp.csr_matrix | None = None
-        self._cavity: tuple[Cavity, sp.csr_matrix] | None = None
+        self._cavity: CavityCoupling | None = None
+        self._free: dict[tuple[float, float], LoadedState] = {}
+        self._unit_translations: tuple[FloatArray, FloatArray] | None = None
 
     # ------------------------------------------------------------------ model pieces
 
@@ -408,6 +435,28 @@ class TireSystem:
 
     # ------------------------------------------------------------------ derived matrices
 
+    def ale_terms(self, omega: float) -> tuple[sp.csr_matrix, sp.csr_matrix, FloatArray]:
+        """``G``, ``K_Omega`` and the balanced centrifugal load ``f_cf`` at the spin ``omega``.
+
+        A mesh graded towards the contact window puts its mass centre a fraction of a
+        millimetre off the axle (the polygonal elements cut the circle by different amounts),
+        which would shake the axle with a spurious centrifugal force. Like a balanced wheel, the
+        resultant of ``f_cf`` in the reference state is removed as a uniform translational
+        inertia load ``M t`` (``t`` a unit translation per direction), so only deformation
+        creates a net centrifugal force.
+        """
+        G, K_omega, f_cf = self.ale.matrices(omega)
+        if self._unit_translations is None:
+            unit = np.zeros((self.n_structure, 2))
+            unit[0::2, 0] = 1.0
+            unit[1::2, 1] = 1.0
+            inertia = self.mass @ unit  # (n, 2): M t_x, M t_z
+            self._unit_translations = (inertia, unit.T @ inertia)
+        inertia, total = self._unit_translations
+        resultant = np.array([f_cf[0::2].sum(), f_cf[1::2].sum()])
+        balanced = f_cf - inertia @ np.linalg.solve(total, resultant)
+        return G, K_omega, balanced
+
     @property
     def n_structure(self) -> int:
         """Structural dofs."""
@@ -471,17 +520,26 @@ class TireSystem:
             density=air_density(self.pressure, v["air_temperature"]),
         )
 
-    def cavity(self, u: FloatArray | None = None) -> tuple[Cavity, sp.csr_matrix]:
-        """The cavity and its coupling ``S`` (n_a, n_s) [m^2]; on the deformed shape ``u``.
+    def cavity(self, u: FloatArray | None = None) -> CavityCoupling:
+        """The cavity, its coupling to the structure and the air force on a rigid rim.
 
         With ``u`` the cavity nodes follow the structure: every cavity ring moves by the
         displacement of the inner liner interpolated linearly in radius towards the rim (which
         moves with the rim nodes, or not at all for a rigid rim), so a loaded tire has a
         flattened cavity. Without ``u`` the reference (undeformed) cavity is returned (cached).
+
+        The coupling ``S`` (n_a, n_s) [m^2] makes ``S u`` the change of the cavity volume and
+        ``S^T p`` the forces of the acoustic pressure on the structure, along the same paths as
+        the inflation pressure: on the inner liner over the belt width (not the cavity width),
+        on the sidewall membranes (``S_m = -d r_m / d p``: stretching a sidewall flattens its
+        arc and takes volume from the cavity) and, for a flexible rim, on the rim well over the
+        rim width. For a rigid rim ``rim_force`` (2, n_a) [m^2] gives the resultant
+        ``(F_x, F_z)`` of the acoustic pressure on the rim, which the hub carries.
         """
         if u is None and self._cavity is not None:
             return self._cavity
         tm = self.tire_mesh
+        section = self.section
         cavity_mesh = tm.cavity
         if u is not None:
             disp = u.reshape(-1, 2)
@@ -498,19 +556,41 @@ class TireSystem:
                 share[..., None] * outer[None] + (1.0 - share[..., None]) * inner[None]
             )
             cavity_mesh = dataclasses.replace(cavity_mesh, nodes=moved.reshape(-1, 2))
-        cavity = Cavity(cavity_mesh, "air", self.air(), self.section.cavity_width)
-        positions = self.X if u is None else self.X + u.reshape(-1, 2)
-        boundaries = ["outer_surface"] + (["inner_surface"] if tm.rim == "flexible" else [])
-        coupling = sp.csr_matrix((cavity.n_dofs, self.n_structure))
-        for boundary in boundaries:
-            pairs = conforming_pairs(cavity, boundary, positions, tolerance=1e-7)
-            coupling = coupling + coupling_matrix(
-                positions, pairs, cavity, boundary, tolerance=1e-7
+        cavity = Cavity(cavity_mesh, "air", self.air(), section.cavity_width)
+        displacement = np.zeros(self.n_structure) if u is None else u
+        positions = self.X + displacement.reshape(-1, 2)
+        width_share = section.tread_width / section.cavity_width
+        pairs = conforming_pairs(cavity, "outer_surface", positions, tolerance=1e-7)
+        coupling = width_share * coupling_matrix(
+            positions, pairs, cavity, "outer_surface", tolerance=1e-7
+        )
+        coupling = coupling + self._membrane_coupling(cavity, pairs, displacement)
+        rim_force: FloatArray | None = None
+        if tm.rim == "flexible":
+            rim_pairs = conforming_pairs(cavity, "inner_surface", positions, tolerance=1e-7)
+            coupling = coupling + (section.rim_width / section.cavity_width) * coupling_matrix(
+                positions, rim_pairs, cavity, "inner_surface", tolerance=1e-7
             )
-        result = (cavity, sp.csr_matrix(coupling))
+        else:
+            rim_force = _boundary_force(cavity, "inner_surface", section.rim_width)
+        result = CavityCoupling(cavity, sp.csr_matrix(coupling), rim_force)
         if u is None:
             self._cavity = result
         return result
+
+    def _membrane_coupling(
+        self, cavity: Cavity, liner_pairs: IntArray, u: FloatArray
+    ) -> sp.csr_matrix:
+        """``S_m``: the volume the sidewall membranes add per displacement, at ``u`` [m^2]."""
+        unit = self.assembler.with_group("sidewall_membrane", pressure=1.0)
+        residual = unit.element_arrays("sidewall_membrane", u).residual  # -depth dA/du
+        cavity_of = {int(structure): int(node) for node, structure in liner_pairs}
+        liner = self.mesh.blocks["sidewall"][:, 1]
+        rows = np.repeat([cavity_of[int(node)] for node in liner], 4)
+        cols = self.mesh.element_dofs("sidewall").ravel()
+        return sp.csr_matrix(
+            (-residual.ravel(), (rows, cols)), shape=(cavity.n_dofs, self.n_structure)
+        )
 
     # ------------------------------------------------------------------ contact
 
@@ -586,7 +666,7 @@ class TireSystem:
         omega: float,
         contact: RoadContact | None,
     ) -> Callable[[FloatArray], tuple[FloatArray, sp.csr_matrix]]:
-        _, K_omega, f_cf = self.ale.matrices(omega)
+        _, K_omega, f_cf = self.ale_terms(omega)
         zero = np.zeros(self.n_structure)
 
         def system(u: FloatArray) -> tuple[FloatArray, sp.csr_matrix]:
@@ -724,12 +804,14 @@ class TireSystem:
         acceleration: FloatArray,
         omega: float,
         structure: _Structure | None = None,
+        pressure: FloatArray | None = None,
+        coupling: CavityCoupling | None = None,
     ) -> tuple[float, float, float]:
         if structure is None or structure.u0 is None:
             internal = self.assembler.assemble(u, elements=self._touching, tangent=False).residual
         else:
             internal = structure(u, tangent=False)[0]
-        G, K_omega, f_cf = self.ale.matrices(omega)
+        G, K_omega, f_cf = self.ale_terms(omega)
         fixed = self.fixed
         rows = (
             internal[fixed]
@@ -738,10 +820,15 @@ class TireSystem:
             - (K_omega @ u)[fixed]
             - f_cf[fixed]
         )
+        air = np.zeros(2)
+        if pressure is not None and coupling is not None:
+            rows = rows - (coupling.coupling.T @ pressure)[fixed]  # acoustic pull on the beads
+            if coupling.rim_force is not None:
+                air = coupling.rim_force @ pressure  # acoustic push on the rigid rim well
         reaction = rows.reshape(-1, 2)
         position = self.X[self.fixed_nodes] + u.reshape(-1, 2)[self.fixed_nodes]
-        fx = -float(reaction[:, 0].sum())
-        fz = -float(reaction[:, 1].sum())
+        fx = -float(reaction[:, 0].sum()) + float(air[0])
+        fz = -float(reaction[:, 1].sum()) + float(air[1])
         my = -float(np.sum(position[:, 1] * reaction[:, 0] - position[:, 0] * reaction[:, 1]))
         return fx, fz, my
 
@@ -750,6 +837,9 @@ class TireSystem:
     def free_rolling(self, load: float, speed: float, road: Road | None = None) -> LoadedState:
         """Steady rolling at ``speed`` [m/s] and ``load`` [N] with the spin where ``Fx = 0``."""
         require_positive("speed", speed, "m/s")
+        key = (float(load), float(speed))
+        if road is None and key in self._free:
+            return self._free[key]
         flat = FlatRoad() if road is None else road
         static = self.press_to_load(flat, load)
         radius = self.inflated_radius() - static.deflection / 3.0
@@ -762,6 +852,8 @@ class TireSystem:
         for _ in range(15):
             f0, f1 = states[-2].force[0], states[-1].force[0]
             if abs(f1) <= 1e-3 * load:
+                if road is None:
+                    self._free[key] = states[-1]
                 return states[-1]
             w0, w1 = states[-2].omega, states[-1].omega
             omega = w1 - f1 * (w1 - w0) / (f1 - f0) if f1 != f0 else w1 * 1.001
@@ -791,38 +883,47 @@ class TireSystem:
         recorded time ``t = 0`` has the road coordinate ``start`` under the axle. The equations
         of motion are integrated with ``substeps`` generalized-alpha steps per output sample.
         """
+        h = 1.0 / (sample_rate * self.options.substeps)
+        steps = round(duration / h)
+        if steps < 2:
+            raise ValueError(
+                f"duration = {duration:.6g} s at {sample_rate:.6g} Hz gives {steps} steps (>= 2)"
+            )
+        substeps = self.options.substeps
+        lead_steps = math.ceil(self.options.lead_in / h / substeps) * substeps
         free = self.free_rolling(load, speed)
         omega = free.omega
         window = float(np.max(np.abs(self.X[self.contact_nodes, 0])))
-        lead_time = self.options.lead_in
-        lead = speed * lead_time
+        lead = speed * lead_steps * h  # a whole number of samples: t = 0 sits at `start`
         first = start - lead
+        # the road's level around the start: the median ignores a cleat or a pothole there
         probe = np.linspace(start - 0.5, start + 0.5, 1001)
-        level = float(np.mean(road.height(probe)))
+        level = float(np.median(road.height(probe)))
         blended = LeadInRoad(
             road,
             level=level,
             flat_until=first + window,
             road_from=max(first + window + 0.1, start - lead / 3.0),
         )
-        step = 1.0 / (sample_rate * self.options.substeps)
         contact = self.road_contact(
             blended,
             free.deflection,
             speed=speed,
             start=first,
             reference_height=level,
-            averaging=2.0 * speed * step,
+            averaging=2.0 * speed * h,
         )
         state = free
         structure = _Structure(
             self.assembler, state.u if self.options.structure == "linearised" else None
         )
         n_s = self.n_structure
-        G, K_omega, f_cf = self.ale.matrices(omega)
+        G, K_omega, f_cf = self.ale_terms(omega)
         C = self.damping()
+        coupled: CavityCoupling | None = None
         if self.options.cavity:
-            cavity, S = self.cavity(state.u)
+            coupled = self.cavity(state.u)
+            cavity, S = coupled.cavity, coupled.coupling
             rho = cavity.air.density
             G_a, K_ga = cavity.convection(-omega)  # the air swirls with the tire (clockwise)
             n_a = cavity.n_dofs
@@ -871,13 +972,6 @@ class TireSystem:
                 full_velocity,
             )
 
-        h = 1.0 / (sample_rate * self.options.substeps)
-        steps = round(duration / h)
-        if steps < 2:
-            raise ValueError(
-                f"duration = {duration:.6g} s at {sample_rate:.6g} Hz gives {steps} steps (>= 2)"
-            )
-        lead_steps = math.ceil(lead_time / h / self.options.substeps) * self.options.substeps
         times = h * np.arange(steps + lead_steps + 1)  # time since the start of the lead-in
         samples = np.arange(lead_steps, steps + lead_steps + 1, self.options.substeps)
         n_out = samples.size
@@ -890,11 +984,11 @@ class TireSystem:
                 return
             k = (index - lead_steps) // self.options.substeps
             u = z[:n_s]
-            fx, fz, my = self._reaction(u, rate[:n_s], acc[:n_s], omega, structure)
+            fx, fz, my = self._reaction(
+                u, rate[:n_s], acc[:n_s], omega, structure, z[n_s:] if n_a else None, coupled
+            )
             out["Fx"][k], out["Fz"][k], out["My"][k] = fx, fz, my
-            gaps = contact.gaps(self.X + u.reshape(-1, 2), time)
-            stiffness = contact.node_stiffness(self.X)
-            out["normal"][k] = float(np.sum(stiffness * np.maximum(-gaps, 0.0)))
+            out["normal"][k] = float(contact.forces(u, self.X, time).normal_forces.sum())
 
         z0 = np.concatenate([state.u, np.zeros(n_a)])
         history = integrate(
@@ -936,5 +1030,5 @@ class TireSystem:
             return sp.csr_matrix(out.tangent)
         out = self.assembler.assemble(state.u)
         assert out.tangent is not None
-        _, K_omega, _ = self.ale.matrices(state.omega)
+        _, K_omega, _ = self.ale_terms(state.omega)
         return sp.csr_matrix(out.tangent - K_omega + state.contact.tangent)
