@@ -59,7 +59,7 @@ from tiremodels.fe.assembly import Assembler
 from tiremodels.fetire import FETire
 from tiremodels.fetire import system as tire_system
 from tiremodels.fetire.system import TireSystem
-from tiremodels.rigs import RoadRun
+from tiremodels.rigs import RoadRun, RoadRunResult
 from tiremodels.road import parse_road_spec
 
 TIRE = "205/55R16"
@@ -236,8 +236,10 @@ def print_rolling(mesh: str, duration: float, lu: float) -> float:
     simulated = lead_in + duration
     steps = round(simulated * SAMPLE_RATE * substeps)
     recorded_steps = round(duration * SAMPLE_RATE * substeps)
-    iterations = int(result.info["newton_iterations"])
-    fz = result.timeseries["Fz"].to_numpy()  # type: ignore[attr-defined]
+    assert isinstance(result, RoadRunResult)
+    iterations = result.info["newton_iterations"]
+    assert isinstance(iterations, int)
+    fz = result.timeseries["Fz"].to_numpy()
     print(
         f"road run: {duration:g} s at {SPEED * 3.6:.0f} km/h, {LOAD:g} N, {SAMPLE_RATE:g} Hz "
         f"({rig.road.describe()}); Fz {fz.min():.0f} .. {fz.max():.0f} N"
@@ -303,8 +305,8 @@ def print_newton_counts(stats: pstats.Stats, lu: float, stepping: float) -> None
     iterations = _calls_from(stats, solvers, "_solve", solvers, "newton")
     backtracks = int(evaluations[1]) - solves - iterations
     print(
-        f"  time steps {steps}, of which {(solves - steps) // 2} failed once and were halved; "
-        f"{solves} Newton solves"
+        f"  time steps {steps}; Newton solves {solves} ({(solves - steps) // 2} failed and were "
+        "retried as two half steps)"
     )
     print(
         f"  Newton iterations {iterations} ({iterations / steps:.2f} per step); residual + "

@@ -435,10 +435,12 @@ print(unloaded[unloaded["frequency"] < 250.0].to_string(index=False, float_forma
 # that height and holds the spin; the run starts from that steady state on a short flat
 # lead-in. Every time step (2000 per second) is a nonlinear solve of the structure, the contact
 # and the air cavity together (generalized-alpha). The hub forces are the reactions at the
-# held bead nodes.
+# held bead nodes plus the push of the cavity's acoustic pressure on the rigid rim.
 #
-# The run starts 0.6 m before the cleat: the steady state is computed at the mean road level
-# within 0.5 m of the start, and this keeps the cleat out of that average.
+# The run starts 0.6 m (27 ms) before the cleat, so the record opens with the steady state. The
+# steady state is computed on a flat road at the median height of the road within 0.5 m of the
+# start (here simply 0; a cleat inside that metre would not shift a median either), and a
+# simulated lead-in of 0.05 s rolls the tire from it onto the road.
 
 # %%
 cleat = TrapezoidCleat(height=0.01, top_length=0.05, ramp_length=0.01, start=1.0)
@@ -489,10 +491,12 @@ fig.tight_layout()
 save(fig, "cleat")
 
 # %% [markdown]
-# Before the cleat the hub feels 3989 N, not 4000 N: the coarse mesh's polygonal ring has its
-# mass centre 0.27 mm below the axle, so its centrifugal load has a net 10.6 N pointing down (a
-# discretisation artefact; 3 N on the medium mesh; the free-rolling state itself carries
-# exactly 4000 N on the road).
+# Before the cleat the hub feels the 4000 N of the free-rolling state on the road, and an `Fx`
+# of well under 1 N, the tolerance of the free-rolling search. That needs a balanced wheel: the
+# coarse mesh's polygonal ring has its mass centre 0.27 mm below the axle, and at 80 km/h its
+# centrifugal load would pull the hub down by 10.6 N (3 N on the medium mesh), a
+# discretisation artefact. The model removes that resultant, as balancing weights on a real
+# wheel would (theory page, section 5.1).
 #
 # Read the curves in the order the tire meets the cleat. The contact patch is about 115 mm
 # long, so the front of the patch reaches the cleat about 3 ms *before* the axle is over it
@@ -500,12 +504,13 @@ save(fig, "cleat")
 # at about 1.6 times the load; as it leaves, the belt springs back and `Fz` drops well below
 # the load. `Fx` stays small at first, then swings strongly rearward and forward: the cleat
 # throws the belt back and the belt swings on its sidewalls. After the cleat the belt rings at
-# about 72 Hz, the translational modes of the loaded, rolling tire (section 6), and the ringing
-# decays by a factor of about 4.5 in seven periods: a damping ratio of about 3 %, the Rayleigh
-# damping near 70 Hz. The cleat is shorter than the contact patch, and the penalty contact sees
-# the road averaged over 22 mm (the road travel in two time steps), so the cleat is wrapped by
-# the tread rather than followed point by point: the enveloping that rigid-ring models need
-# cams for comes out of the FE contact by itself.
+# about 73 Hz, the translational modes of the loaded, rolling tire (72.7 and 74.9 Hz at 80 km/h,
+# section 6), and each swing is about a fifth smaller than the one before: a damping ratio of
+# about 4 %, a little more than the 3.2 % the Rayleigh damping gives near 73 Hz. The cleat is
+# shorter than the contact patch, and the penalty contact sees the road averaged over 22 mm
+# (the road travel in two time steps), so the cleat is wrapped by the tread rather than
+# followed point by point: the enveloping that rigid-ring models need cams for comes out of the
+# FE contact by itself.
 
 # %% [markdown]
 # ## What this model leaves out

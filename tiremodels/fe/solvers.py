@@ -163,7 +163,10 @@ def _solve(matrix: Matrix, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
     """Solve ``matrix x = rhs`` directly; ``ArithmeticError`` when singular or non-finite."""
     try:
         if scipy.sparse.issparse(matrix):
-            lu = scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(cast(Any, matrix)))
+            # minimum degree on A^T + A: far less fill than COLAMD on ring-shaped FE meshes
+            lu = scipy.sparse.linalg.splu(
+                scipy.sparse.csc_matrix(cast(Any, matrix)), permc_spec="MMD_AT_PLUS_A"
+            )
             solution = np.asarray(lu.solve(rhs), dtype=float)
         else:
             solution = np.asarray(np.linalg.solve(np.asarray(matrix), rhs), dtype=float)
@@ -729,7 +732,10 @@ class _Balance:
         if self.state_force is not None:
             extra, extra_u, velocity_tangent = self.state_force(u, v, time)
             residual += np.asarray(extra, dtype=np.float64).ravel()
-            tangent = _combine([(1.0, tangent), (1.0, extra_u)])
+            if scipy.sparse.issparse(tangent) and scipy.sparse.issparse(extra_u):
+                tangent = cast(Any, tangent) + extra_u
+            else:
+                tangent = _combine([(1.0, tangent), (1.0, extra_u)])
         return residual, tangent, velocity_tangent
 
 
@@ -788,10 +794,21 @@ def _alpha_interval(
         a_old=a,
     )  # fmt: skip
     try:
-        result = newton(
-            step_system, a, tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
-            step=end,
-        )  # fmt: skip
+        try:
+            result = newton(
+                step_system, a, tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
+                step=end,
+            )  # fmt: skip
+        except ConvergenceError as error:
+            if error.iteration != 0 or not error.reason.startswith("inadmissible"):
+                raise
+            # the constant-acceleration predictor inverted an element: start from the
+            # constant-velocity state u = u_n + h v_n instead
+            constant_velocity = -(0.5 - beta) / beta * a
+            result = newton(
+                step_system, constant_velocity, tolerance=tolerance,
+                max_iterations=max_iterations, fixed=fixed, step=end,
+            )  # fmt: skip
     except ConvergenceError:
         if cutbacks <= 0:
             raise

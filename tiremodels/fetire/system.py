@@ -146,6 +146,8 @@ class LoadedState:
         Contact forces at the state.
     force : tuple of float
         Axle force of the road on the tire ``(Fx, Fz)`` [N].
+    road_contact : RoadContact or None
+        The contact the state was solved with (for its tangent).
     """
 
     u: FloatArray
@@ -154,6 +156,7 @@ class LoadedState:
     speed: float
     contact: ContactState
     force: tuple[float, float]
+    road_contact: RoadContact | None = None
 
 
 @dataclass(frozen=True)
@@ -220,6 +223,13 @@ class LeadInRoad:
 def _blocks(rows: list[list[Any]]) -> sp.csr_matrix:
     """A CSR matrix from sparse blocks (None for zero blocks)."""
     return sp.csr_matrix(cast(Any, sp.bmat(rows, format="csr")))
+
+
+def _padded(matrix: sp.csr_matrix, size: int) -> sp.csr_matrix:
+    """A square CSR matrix padded with zero rows and columns to ``size`` (no data copy)."""
+    rows = matrix.shape[0]
+    indptr = np.concatenate([matrix.indptr, np.full(size - rows, matrix.indptr[-1])])
+    return sp.csr_matrix((matrix.data, matrix.indices, indptr), shape=(size, size), copy=False)
 
 
 class CavityCoupling(NamedTuple):
@@ -306,6 +316,9 @@ class TireSystem:
         self.fixed: IntArray = mesh.dofs(self.fixed_nodes)
         self.contact_nodes: IntArray = self._window_nodes()
         self._convective = self._surface_convective_operator()
+        self._convective_rows = np.repeat(
+            np.arange(self.mesh.n_dofs), np.diff(self._convective.indptr)
+        )
         #: Tributary length of each contact node along the tread surface [m].
         self.contact_tributary: FloatArray = tributary_lengths(
             self.X, self.contact_nodes, mesh.blocks["tread_surface"]
@@ -654,9 +667,23 @@ class TireSystem:
         """Contact state with the tangents wrt ``u`` (incl. the convective slip) and ``u_t``."""
         state = contact.forces(u, self.X, time, velocity=self.material_velocity(u, rate, omega))
         tangent = state.tangent
-        if state.velocity_tangent is not None:
-            tangent = sp.csr_matrix(tangent + omega * (state.velocity_tangent @ self._convective))
-        return state, tangent, state.velocity_tangent
+        velocity = state.velocity_tangent
+        if velocity is not None and omega != 0.0:
+            if contact.gap == "vertical":
+                # the friction velocity tangent is diagonal (x rows of the contact nodes): the
+                # product with the convective operator is a row scaling of D's fixed pattern
+                slip = sp.csr_matrix(
+                    (
+                        omega * self._convective.data * velocity.diagonal()[self._convective_rows],
+                        self._convective.indices,
+                        self._convective.indptr,
+                    ),
+                    shape=self._convective.shape,
+                )
+            else:
+                slip = sp.csr_matrix(omega * (velocity @ self._convective))
+            tangent = sp.csr_matrix(tangent + slip)
+        return state, tangent, velocity
 
     # ------------------------------------------------------------------ steady states
 
@@ -723,7 +750,7 @@ class TireSystem:
         )
         state, _, _ = self.contact_forces(final, u, np.zeros(self.n_structure), omega, 0.0)
         force = self.axle_force(u, np.zeros(self.n_structure), np.zeros(self.n_structure), omega)
-        return LoadedState(u, deflection, omega, speed, state, force)
+        return LoadedState(u, deflection, omega, speed, state, force, final)
 
     def press_to_load(
         self,
@@ -938,18 +965,23 @@ class TireSystem:
             acoustic = sp.csr_matrix((0, 0))
         size = n_s + n_a
         minus_coupling_t = sp.csr_matrix(-S.T)
+        # the constant part of the tangent, built once: [[-K_Omega, -S^T], [0, K_a']]
+        constant = (
+            _blocks([[-K_omega, minus_coupling_t], [None, acoustic]])
+            if n_a
+            else sp.csr_matrix(-K_omega)
+        )
 
         def internal(z: FloatArray) -> tuple[FloatArray, sp.csr_matrix]:
             u = z[:n_s]
             residual, tangent = structure(u)
             top = residual - K_omega @ u - f_cf
-            top_tangent = tangent - K_omega
             if n_a == 0:
-                return top, sp.csr_matrix(top_tangent)
+                return top, sp.csr_matrix(tangent + constant)
             p = z[n_s:]
             return (
                 np.concatenate([top + minus_coupling_t @ p, acoustic @ p]),
-                _blocks([[top_tangent, minus_coupling_t], [None, acoustic]]),
+                sp.csr_matrix(_padded(tangent, size) + constant),
             )
 
         def contact_force(
@@ -960,16 +992,10 @@ class TireSystem:
             )
             if n_a == 0:
                 return state_c.residual, tangent, velocity_tangent
-            pad = sp.csr_matrix((n_a, n_a))
-            full_velocity = (
-                None
-                if velocity_tangent is None
-                else _blocks([[velocity_tangent, None], [None, pad]])
-            )
             return (
                 np.concatenate([state_c.residual, np.zeros(n_a)]),
-                _blocks([[tangent, None], [None, pad]]),
-                full_velocity,
+                _padded(tangent, size),
+                None if velocity_tangent is None else _padded(velocity_tangent, size),
             )
 
         times = h * np.arange(steps + lead_steps + 1)  # time since the start of the lead-in
@@ -1023,7 +1049,12 @@ class TireSystem:
     # ------------------------------------------------------------------ modes
 
     def structural_tangent(self, state: LoadedState | None) -> sp.csr_matrix:
-        """Tangent stiffness at a state (with its contact, normal part only) [N/m]."""
+        """Tangent stiffness at a state [N/m]: structure, ``-K_Omega`` and the contact.
+
+        The contact tangent is the one the state was solved with: the normal penalty and, when
+        rolling, the friction terms including the convective slip rate ``Omega dR/dv D`` (the
+        friction velocity tangent, a damping, is not part of a stiffness).
+        """
         if state is None:
             out = self.assembler.assemble(self.inflated())
             assert out.tangent is not None
@@ -1031,4 +1062,8 @@ class TireSystem:
         out = self.assembler.assemble(state.u)
         assert out.tangent is not None
         _, K_omega, _ = self.ale_terms(state.omega)
-        return sp.csr_matrix(out.tangent - K_omega + state.contact.tangent)
+        contact = state.contact.tangent
+        if state.road_contact is not None:
+            zero = np.zeros(self.n_structure)
+            _, contact, _ = self.contact_forces(state.road_contact, state.u, zero, state.omega, 0.0)
+        return sp.csr_matrix(out.tangent - K_omega + contact)
