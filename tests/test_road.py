@@ -539,3 +539,35 @@ def test_averaged_cleat_has_a_continuous_slope() -> None:
     # the raw cleat's slope jumps by 1 at its kinks; the 24-point average by <= 6.4 % of that
     assert np.max(np.abs(np.diff(slope))) < 0.07
     assert "averaged over 10 mm" in cleat.describe()
+
+
+def test_high_pass_removes_long_waves_and_keeps_short_ones() -> None:
+    from tiremodels.road import SampledRoad, high_pass
+
+    x = np.linspace(0.0, 20.0, 20001)
+    long_wave = 0.04 * np.sin(2 * np.pi * x / 5.0)  # 5 m undulation, 40 mm
+    short_wave = 0.002 * np.sin(2 * np.pi * x / 0.1)  # 0.1 m roughness, 2 mm
+    road = SampledRoad(x, long_wave + short_wave)
+    filtered = high_pass(road, 0.5)
+    inside = np.linspace(2.0, 18.0, 4001)
+    residual = filtered.height(inside) - 0.002 * np.sin(2 * np.pi * inside / 0.1)
+    # the 5 m wave keeps 1 - sinc(0.1) = 1.6 % of its amplitude; the 0.1 m wave is averaged
+    # over whole periods and kept exactly
+    assert np.max(np.abs(residual)) < 0.02 * 0.04 + 1e-5
+
+
+def test_high_pass_needs_a_finite_road() -> None:
+    from tiremodels.road import FlatRoad, high_pass
+
+    with pytest.raises(ValueError, match="finite x_range"):
+        high_pass(FlatRoad(), 0.5)
+
+
+@needs_shared_data
+def test_the_belgian_block_high_passed_keeps_its_cobbles() -> None:
+    path = SHARED_DATA / "crg" / "belgian_block.crg"
+    raw = parse_road_spec(f"crg:{path},v=0.0")
+    filtered = parse_road_spec(f"crg:{path},v=0.0,highpass=0.5")
+    x = np.linspace(1.0, 9.0, 8001)
+    assert filtered.height(x).std() < 0.5 * raw.height(x).std()  # the metre-scale waves go
+    assert filtered.height(x).std() > 0.004  # the cobbles (cm scale) stay

@@ -97,7 +97,7 @@ _TOP_KEYS = ("study", "model", "rig", "roads", "cases", "response", "comparisons
 _STUDY_KEYS = ("kind", "name", "title", "description", "fidelity", "tire")
 _RIG_KEYS = ("load", "speed_kph", "duration", "settle", "sample_rate", "axle", "start")
 _CASE_RIG_KEYS = ("load", "speed_kph")
-_ROAD_KEYS = ("name", "spec", "note", "optional")
+_ROAD_KEYS = ("name", "spec", "note", "optional", "duration", "start")
 _CASE_KEYS = ("name", "parameters", "options", "rig")
 _RESPONSE_KEYS = ("signals", "f_min", "f_max", "segment", "resolution", "overlap", "window")
 _COMPARISON_KEYS = ("name", "title", "cases", "signal", "roads", "band", "expect")
@@ -144,11 +144,15 @@ class RigSettings:
 
 @dataclass(frozen=True)
 class RoadSpec:
-    """One road: a short name, a road spec (:func:`tiremodels.road.parse_road_spec`), a note."""
+    """One road: a short name, a road spec (:func:`tiremodels.road.parse_road_spec`), a note,
+    and optionally its own recorded ``duration`` [s] and ``start`` [m] (a short road such as a
+    10 m CRG patch cannot carry the study's full duration)."""
 
     name: str
     spec: str
     note: str = ""
+    duration: float | None = None
+    start: float | None = None
 
 
 @dataclass(frozen=True)
@@ -460,7 +464,15 @@ def _parse_roads(
             raise _fail(source, f"{where}.note", f"= {note!r} must be a string")
         if any(road.name == name for road in roads):
             raise _fail(source, f"{where}.name", f"= {name!r} is used by another road")
-        roads.append(RoadSpec(name=name, spec=spec, note=note))
+        duration = _number(
+            entry, "duration", f"{where}.duration", source, math.nan, unit="s", rule="positive"
+        ) if "duration" in entry else None  # fmt: skip
+        begin = (
+            _number(entry, "start", f"{where}.start", source, 0.0, unit="m")
+            if "start" in entry
+            else None
+        )
+        roads.append(RoadSpec(name=name, spec=spec, note=note, duration=duration, start=begin))
     if not roads:
         raise _fail(source, "roads", "every road is optional and missing: nothing to run")
     return tuple(roads), tuple(skipped)
@@ -947,11 +959,11 @@ def comparison_tasks(spec: ComparisonSpec) -> list[Task]:
                 road=road.spec,
                 load=case.load if case.load is not None else spec.rig.load,
                 speed_kph=case.speed_kph if case.speed_kph is not None else spec.rig.speed_kph,
-                duration=spec.rig.duration,
+                duration=spec.rig.duration if road.duration is None else road.duration,
                 settle=spec.rig.settle,
                 sample_rate=spec.rig.sample_rate,
                 axle=spec.rig.axle,
-                start=spec.rig.start,
+                start=spec.rig.start if road.start is None else road.start,
                 response=spec.response,
             )
             identity = dataclasses.asdict(job) | {"tire": tire_digest}
@@ -1017,10 +1029,13 @@ def dominant_peaks(
     count: int = PEAK_COUNT,
     min_prominence: float = MIN_PROMINENCE_DB,
 ) -> list[SpectralPeak]:
-    """The most prominent local maxima of a PSD in a band, most prominent first.
+    """The highest local maxima of a PSD in a band that stand out, highest first.
 
-    Prominence is taken on the level ``10 log10(PSD)`` [dB], so a resonance stands out from a
-    sloping background (a road input falling as f^-2) and a band edge is never a peak.
+    A local maximum counts when its prominence on the level ``10 log10(PSD)`` is at least
+    ``min_prominence`` [dB], so a resonance stands out from a sloping background (a road input
+    falling as f^-2) and a band edge is never a peak; of those, the one with the largest
+    density is the dominant peak (a small ripple beside a deep notch can be prominent, but the
+    resonance that carries the force is the highest).
 
     Parameters
     ----------
@@ -1046,7 +1061,7 @@ def dominant_peaks(
     floor = float(positive.min()) if positive.size else 1e-300
     level = 10.0 * np.log10(np.maximum(density[inside], floor))
     indices, properties = scipy.signal.find_peaks(level, prominence=min_prominence)
-    order = np.argsort(-properties["prominences"], kind="stable")[:count]
+    order = np.argsort(-density[inside][indices], kind="stable")[:count]
     peaks = []
     for j in order:
         k = int(inside[indices[j]])
@@ -1456,9 +1471,14 @@ def _cases_table(spec: ComparisonSpec, runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _rig_text(spec: ComparisonSpec, cases: Sequence[str] | None = None) -> str:
-    """The rig in words; with ``cases``, the speeds and loads those cases run at."""
+def _rig_text(
+    spec: ComparisonSpec, cases: Sequence[str] | None = None, road: RoadSpec | None = None
+) -> str:
+    """The rig in words; with ``cases``, the speeds and loads those cases run at; with
+    ``road``, its own start and duration when it sets them."""
     rig = spec.rig
+    start = rig.start if road is None or road.start is None else road.start
+    duration = rig.duration if road is None or road.duration is None else road.duration
     chosen = [spec.case(name) for name in cases] if cases is not None else list(spec.cases)
     speeds = dict.fromkeys(
         c.speed_kph if c.speed_kph is not None else rig.speed_kph for c in chosen
@@ -1466,8 +1486,8 @@ def _rig_text(spec: ComparisonSpec, cases: Sequence[str] | None = None) -> str:
     loads = dict.fromkeys(c.load if c.load is not None else rig.load for c in chosen)
     return (
         f"road runs at {'/'.join(f'{v:g}' for v in speeds)} km/h, Fz = "
-        f"{'/'.join(f'{v:g}' for v in loads)} N, {rig.axle} axle, from x = {rig.start:g} m; "
-        f"{rig.duration:g} s recorded after {rig.settle:g} s of settling, at "
+        f"{'/'.join(f'{v:g}' for v in loads)} N, {rig.axle} axle, from x = {start:g} m; "
+        f"{duration:g} s recorded after {rig.settle:g} s of settling, at "
         f"{rig.sample_rate:g} Hz"
     )
 
@@ -1534,7 +1554,7 @@ def _write_report(
             "Expectations",
             "What the study file expects, and whether this run shows it (case to case in the "
             f"listed order; peaks are local maxima of at least {MIN_PROMINENCE_DB:g} dB "
-            "prominence, the dominant one the most prominent).",
+            "prominence, the dominant one the highest of them).",
         )
         report.add_table("expectations", expectations)
     report.add_section("Cases", "What each case changes, and the model's run time per road.")
@@ -1571,7 +1591,7 @@ def _write_report(
                 band=overlay.band,
                 peaks=analysis.peak_lists,
                 title=f"{overlay.title}: {overlay.signal} on {road.name}",
-                subtitle=f"{_road(road.spec).describe()}; {_rig_text(spec, overlay.cases)}",
+                subtitle=f"{_road(road.spec).describe()}; {_rig_text(spec, overlay.cases, road)}",
             )
             report.add_figure(
                 f"psd_{stem}",
@@ -1583,7 +1603,7 @@ def _write_report(
             f"peaks_{stem}",
             analysis.peaks,
             f"Peaks of {overlay.signal} in the band "
-            f"{band[0]:g}-{band[1]:g} Hz (dominant: the most prominent; others: up "
+            f"{band[0]:g}-{band[1]:g} Hz (dominant: the highest; others: up "
             f"to {PEAK_COUNT - 1} more of at least {MIN_PROMINENCE_DB:g} dB); "
             f"shift of the dominant peak from {first}.",
         )

@@ -49,6 +49,7 @@ __all__ = [
     "TextureRoad",
     "TrapezoidCleat",
     "TriangleCleat",
+    "high_pass",
     "iso8608_psd",
     "parse_road_spec",
     "plot_road",
@@ -1094,8 +1095,9 @@ _SPEC_KEYS: dict[str, dict[str, str]] = {
         "band": "band",
         "relative": "relative",
         "include_reference_line": "include_reference_line",
+        "highpass": "highpass",
     },
-    "csv": {"x": "x_column", "z": "z_column"},
+    "csv": {"x": "x_column", "z": "z_column", "highpass": "highpass"},
 }
 _INTEGER_KEYS = {"seed"}
 _TEXT_KEYS = {"road_class"}
@@ -1163,6 +1165,45 @@ class AveragedRoad(_Plottable):
         return (0.0, 1.0) if extent is None else cast(tuple[float, float], extent)
 
 
+def high_pass(road: Road, wavelength: float, dx: float = 0.001) -> SampledRoad:
+    """A measured road with its waves longer than about ``wavelength`` removed.
+
+    ``h - (1/L) int_{x-L/2}^{x+L/2} h`` with ``L = wavelength``, the moving average taken
+    exactly on the road sampled every ``dx`` over its finite ``x_range`` (windows are shortened
+    at the ends). Use it to mount the roughness of a test-track profile on a drum: a rig with a
+    locked axle cannot follow the metre-scale undulations of, e.g., the Belgian block.
+
+    Parameters
+    ----------
+    road : Road
+        A road with a finite ``x_range`` (CRG, CSV).
+    wavelength : float
+        Averaging length ``L`` [m], > 0; waves of length ``L`` and longer are removed, with a
+        gain of ``1 - sinc(L / lambda)`` for wavelength ``lambda``.
+    dx : float
+        Sampling step [m], > 0.
+
+    Returns
+    -------
+    SampledRoad
+        The high-passed profile, sampled every ``dx``.
+    """
+    require_positive("wavelength", wavelength, "m")
+    require_positive("dx", dx, "m")
+    low, high = road.x_range
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise ValueError(f"high_pass needs a road with a finite x_range, got {road.x_range}")
+    x = np.arange(low, high + 0.5 * dx, dx)
+    z = np.asarray(road.height(x), dtype=np.float64)
+    integral = np.concatenate([[0.0], np.cumsum(0.5 * (z[1:] + z[:-1]) * dx)])
+    half = 0.5 * wavelength
+    left = np.clip(x - half, x[0], x[-1])
+    right = np.clip(x + half, x[0], x[-1])
+    mean = (np.interp(right, x, integral) - np.interp(left, x, integral)) / (right - left)
+    name = f"{road.describe()}, waves over {wavelength:g} m removed"
+    return SampledRoad(x, z - mean, name=name)
+
+
 def _spec_error(spec: str, part: str, reason: str) -> ValueError:
     kinds = "; ".join(
         f"{kind}:{'PATH,' if kind in _PATH_KINDS else ''}{','.join(keys)}"
@@ -1208,7 +1249,8 @@ def parse_road_spec(spec: str) -> Road:
         iso8608:class=C,length=100,seed=1   (or gd_n0=..; dx, n_min, n_max, waviness)
         texture:length=20,seed=3[,dx=..]    (default coarse texture levels)
         crg:PATH[,v=0.5 | ,band=-0.2:0.2][,relative=false][,include_reference_line=false]
-        csv:PATH[,x=COLUMN,z=COLUMN]
+             [,highpass=1.0]   (remove waves longer than 1 m, see high_pass)
+        csv:PATH[,x=COLUMN,z=COLUMN][,highpass=..]
 
     Raises
     ------
@@ -1264,9 +1306,13 @@ def parse_road_spec(spec: str) -> Road:
         if kind == "texture":
             return TextureRoad(**cast(dict[str, Any], arguments))
         assert path is not None
-        if kind == "crg":
-            return CRGRoad(path, **cast(dict[str, Any], arguments))
-        return SampledRoad.from_csv(path, **cast(dict[str, Any], arguments))
+        highpass = cast(float | None, arguments.pop("highpass", None))
+        measured: Road = (
+            CRGRoad(path, **cast(dict[str, Any], arguments))
+            if kind == "crg"
+            else SampledRoad.from_csv(path, **cast(dict[str, Any], arguments))
+        )
+        return measured if highpass is None else high_pass(measured, highpass)
     except TypeError as error:  # missing mandatory keys
         raise _spec_error(spec, text, f"is incomplete ({error})") from None
     except ValueError as error:
