@@ -216,6 +216,11 @@ _COEFFICIENT_SECTIONS: dict[str, str] = {
 }
 
 
+def _rebuild_properties(fields: Mapping[str, Any]) -> TireProperties:
+    """Unpickle a :class:`TireProperties`."""
+    return TireProperties(**fields)
+
+
 def _frozen(mapping: Mapping[K, V]) -> Mapping[K, V]:
     return MappingProxyType(dict(mapping))
 
@@ -277,6 +282,25 @@ class TireProperties:
             _frozen({name: _frozen(values) for name, values in self.other_sections.items()}),
         )
         object.__setattr__(self, "comments", _frozen(self.comments))
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        # the read-only mappings do not pickle: rebuild from plain dicts (worker processes)
+        fields = {
+            "name": self.name,
+            "source": self.source,
+            "dimensions": self.dimensions,
+            "operating": self.operating,
+            "inertia": self.inertia,
+            "vertical": self.vertical,
+            "structural": self.structural,
+            "contact_patch": self.contact_patch,
+            "longitudinal": dict(self.longitudinal),
+            "scaling": dict(self.scaling),
+            "other_sections": {name: dict(v) for name, v in self.other_sections.items()},
+            "shape": self.shape,
+            "comments": dict(self.comments),
+        }
+        return (_rebuild_properties, (fields,))
 
     def __hash__(self) -> int:
         return hash((self.name, self.source, tuple(self.items())))

@@ -116,6 +116,10 @@ class FETire(TireModel):
         self._values = MappingProxyType(merged)
         self._system: TireSystem | None = None
 
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        # pickled without the assembled system (rebuilt on first use in the other process)
+        return (_rebuild, (self.properties, dict(self._values), self.options))
+
     # ------------------------------------------------------------------ contract
 
     @classmethod
@@ -405,6 +409,13 @@ class FETire(TireModel):
                   "newton_iterations": int(output.iterations.sum()),
                   "structure": self.options.structure, "rim": self.options.rim},
         )  # fmt: skip
+
+
+def _rebuild(
+    properties: TireProperties, values: Mapping[str, float], options: FETireOptions
+) -> FETire:
+    """Unpickle an :class:`FETire`."""
+    return FETire(properties, values, options=options)
 
 
 def _fourier_order(angles: FloatArray, radial: FloatArray, tangential: FloatArray) -> int:

@@ -256,6 +256,28 @@ def _boundary_force(cavity: Cavity, boundary: str, width: float) -> FloatArray:
     return force
 
 
+@dataclass(frozen=True)
+class _ScaledRoad:
+    """``level + factor (h - level)``: a road flattened towards a level (homotopy)."""
+
+    road: Road
+    level: float
+    factor: float
+
+    def height(self, x: Any) -> FloatArray:
+        """Height [m]."""
+        return self.level + self.factor * (np.asarray(self.road.height(x)) - self.level)
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """As the road."""
+        return self.road.x_range
+
+    def describe(self) -> str:
+        """One-line description."""
+        return f"{self.road.describe()} scaled by {self.factor:g}"
+
+
 class _Structure:
     """Internal force of the structure with its tangent: nonlinear, or linearised about ``u0``."""
 
@@ -750,6 +772,65 @@ class TireSystem:
         )
         state, _, _ = self.contact_forces(final, u, np.zeros(self.n_structure), omega, 0.0)
         force = self.axle_force(u, np.zeros(self.n_structure), np.zeros(self.n_structure), omega)
+        return LoadedState(u, deflection, omega, speed, state, force, final)
+
+    def solve_on_road(
+        self,
+        road: Road,
+        deflection: float,
+        guess: LoadedState,
+        *,
+        omega: float,
+        speed: float,
+        start: float,
+        reference_height: float,
+        averaging: float | None = None,
+    ) -> LoadedState:
+        """The steady (static ALE) state with the axle at ``deflection`` over a rough road.
+
+        A homotopy from the flat road at ``reference_height`` (where ``guess`` holds, e.g. the
+        free-rolling state) to ``road``: the road's deviation from that level is scaled by a
+        load factor ramped from 0 to 1 with cutbacks. Used for the static contact
+        configurations at successive road positions (the snapshots of hyper-reduction).
+
+        Parameters
+        ----------
+        road : Road
+            The road.
+        deflection : float
+            Axle position as a deflection from the inflated tire [m] (the locked axle).
+        guess : LoadedState
+            A converged state on the flat level, at the same ``omega`` and ``speed``.
+        omega, speed : float
+            Spin [rad/s] and road speed [m/s].
+        start : float
+            Road coordinate under the axle [m].
+        reference_height : float
+            The flat level [m].
+        averaging : float, optional
+            Road averaging length [m] (as :meth:`road_contact`).
+        """
+        structure = _Structure(self.assembler)
+        final = self.road_contact(
+            road,
+            deflection,
+            speed=speed,
+            start=start,
+            reference_height=reference_height,
+            averaging=averaging,
+        )
+
+        def ramp(u: FloatArray, factor: float) -> tuple[FloatArray, sp.csr_matrix]:
+            scaled = _ScaledRoad(final.road, reference_height, factor)
+            contact = dataclasses.replace(final, road=scaled)
+            return self._steady_system(structure, omega, contact)(u)
+
+        u = load_stepping(
+            ramp, guess.u, steps=2, fixed=self.fixed, tolerance=self.options.tolerance
+        )
+        zero = np.zeros(self.n_structure)
+        state, _, _ = self.contact_forces(final, u, zero, omega, 0.0)
+        force = self.axle_force(u, zero, zero, omega)
         return LoadedState(u, deflection, omega, speed, state, force, final)
 
     def press_to_load(
