@@ -209,24 +209,30 @@ def test_with_options_returns_a_new_model(tire: FETire) -> None:
     assert dict(other.parameters) == dict(tire.parameters)
 
 
-def test_acoustic_pressure_loads_the_structure_like_the_inflation_pressure(tire: FETire) -> None:
-    # S^T p for a uniform acoustic pressure equals the change of the inflation loads (liner and
-    # sidewall membranes) per pascal: the coupling follows the same load paths
-    system = tire.system
+@pytest.mark.parametrize("rim", ["rigid", "flexible"])
+def test_acoustic_pressure_loads_the_structure_like_the_inflation_pressure(
+    tire: FETire, rim: str
+) -> None:
+    # S^T p for a uniform acoustic pressure equals the change of the inflation loads (liner,
+    # sidewall membranes, a flexible rim's well) per pascal: the same load paths
+    system = tire.with_options(rim=rim).system
     u = system.inflated()
     coupled = system.cavity(u)
     uniform = np.ones(coupled.cavity.n_dofs)
     acoustic = coupled.coupling.T @ uniform
     unit = system.with_pressure(1.0 / system.pressure)
     per_pascal = np.zeros(system.n_structure)
-    for group in ("inflation", "sidewall_membrane"):
+    for group in ("inflation", "sidewall_membrane", "rim_inflation"):
+        if group not in unit.groups:
+            continue
         per_pascal -= unit.assemble(u, elements={
             name: ([] if name != group else np.arange(unit.n_elements(name)))
             for name in unit.groups
         }, tangent=False).residual  # fmt: skip
     assert np.allclose(acoustic, per_pascal, atol=1e-9 * np.abs(per_pascal).max())
-    assert coupled.rim_force is not None
-    assert np.allclose(coupled.rim_force @ uniform, 0.0, atol=1e-12)  # closed rim: no resultant
+    if rim == "rigid":
+        assert coupled.rim_force is not None
+        assert np.allclose(coupled.rim_force @ uniform, 0.0, atol=1e-12)  # closed: no resultant
 
 
 def test_the_wheel_is_balanced(tire: FETire) -> None:

@@ -111,7 +111,8 @@ class TireMesh:
         Blocks ``"belt"`` and ``"tread"`` (quad4), ``"belt_inner_ply"`` and ``"belt_outer_ply"``
         (line2 rebar chains), ``"inner_liner"`` (line2, inflation load), ``"tread_surface"``
         (line2, contact), ``"sidewall"`` (line2 from bead to inner liner); with a flexible rim
-        also ``"rim_well"``, ``"rim_flange"`` (quad4) and ``"disc"`` (line2 from the hub node).
+        also ``"rim_well"``, ``"rim_flange"`` (quad4), ``"rim_surface"`` (line2, the well's
+        face against the cavity) and ``"disc"`` (line2 from the hub node).
         Node sets ``"tread_surface"``, ``"inner_liner"``, ``"bead"`` and, flexible rim only,
         ``"rim_surface"`` (rim well outer face, against the cavity) and ``"hub"``.
     cavity : Mesh
@@ -214,6 +215,10 @@ def build_tire_mesh(
         offset += 1
         blocks["disc"] = np.stack([np.full(n, hub), well_inner], axis=1)
         kinds["disc"] = "line2"
+        # the rim well's face against the cavity, traversed with the rim on its left: a
+        # positive pressure pushes into the rim (the inflation pressure on the well)
+        blocks["rim_surface"] = np.stack([well_outer, np.roll(well_outer, -1)], axis=1)
+        kinds["rim_surface"] = "line2"
         node_sets["rim_surface"] = well_outer
         node_sets["hub"] = np.array([hub])
     blocks["sidewall"] = np.stack([bead, ids[0]], axis=1)

@@ -416,6 +416,13 @@ class TireSystem:
                 ElementGroup(
                     "disc", "disc", "spring", axial_stiffness=disc, transverse_stiffness=disc
                 ),
+                ElementGroup(
+                    "rim_inflation",
+                    "rim_surface",
+                    "pressure",
+                    pressure=self.pressure,
+                    thickness=section.rim_width,
+                ),
             ]
         return groups
 
@@ -500,9 +507,12 @@ class TireSystem:
     def with_pressure(self, factor: float) -> Assembler:
         """The assembler with the inflation pressure scaled by ``factor`` (load stepping)."""
         p = factor * self.pressure
-        return self.assembler.with_group("inflation", pressure=p).with_group(
+        scaled = self.assembler.with_group("inflation", pressure=p).with_group(
             "sidewall_membrane", pressure=p
         )
+        if "rim_inflation" in scaled.groups:
+            scaled = scaled.with_group("rim_inflation", pressure=p)
+        return scaled
 
     def inflated(self) -> FloatArray:
         """Displacement of the inflated, unloaded tire at rest [m] (cached)."""
