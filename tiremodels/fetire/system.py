@@ -780,9 +780,16 @@ class TireSystem:
             fixed=self.fixed,
             tolerance=self.options.tolerance,
         )
-        state, _, _ = self.contact_forces(final, u, np.zeros(self.n_structure), omega, 0.0)
-        force = self.axle_force(u, np.zeros(self.n_structure), np.zeros(self.n_structure), omega)
-        return LoadedState(u, deflection, omega, speed, state, force, final)
+        return self._loaded_state(final, u, deflection, omega, speed)
+
+    def _loaded_state(
+        self, contact: RoadContact, u: FloatArray, deflection: float, omega: float, speed: float
+    ) -> LoadedState:
+        """The :class:`LoadedState` of a converged displacement (at rest: zero rates)."""
+        zero = np.zeros(self.n_structure)
+        state, _, _ = self.contact_forces(contact, u, zero, omega, 0.0)
+        force = self.axle_force(u, zero, zero, omega)
+        return LoadedState(u, deflection, omega, speed, state, force, contact)
 
     def solve_on_road(
         self,
@@ -838,10 +845,7 @@ class TireSystem:
         u = load_stepping(
             ramp, guess.u, steps=2, fixed=self.fixed, tolerance=self.options.tolerance
         )
-        zero = np.zeros(self.n_structure)
-        state, _, _ = self.contact_forces(final, u, zero, omega, 0.0)
-        force = self.axle_force(u, zero, zero, omega)
-        return LoadedState(u, deflection, omega, speed, state, force, final)
+        return self._loaded_state(final, u, deflection, omega, speed)
 
     def press_to_load(
         self,
