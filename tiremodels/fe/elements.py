@@ -102,6 +102,23 @@ def _check_block(name: str, array: ArrayLike, n_nodes: int) -> FloatArray:
     return out
 
 
+def _line2_blocks(coords: ArrayLike, displacement: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Checked reference coordinates and displacements of a line2 block, (ne, 2, 2) each."""
+    X = _check_block("coords", coords, 2)
+    u = _check_block("displacement", displacement, 2)
+    if u.shape != X.shape:
+        raise ValueError(f"displacement has shape {u.shape}, coords {X.shape}")
+    return X, u
+
+
+def _two_node_tangent(block: FloatArray) -> FloatArray:
+    """``[[k, -k], [-k, k]]`` (ne, 4, 4) from a 2x2 block ``k`` (ne, 2, 2) per element."""
+    ne = block.shape[0]
+    signs = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    tangent: FloatArray = np.einsum("ab,eij->eaibj", signs, block).reshape(ne, 4, 4)
+    return tangent
+
+
 def _reference_gradients(coords: FloatArray, dshape: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Shape-function gradients dN_a/dX_i, shape (ne, g, 4, 2), and det(dX/dxi), shape (ne, g)."""
     jac = np.einsum("eai,gaj->egij", coords, dshape)
@@ -363,10 +380,7 @@ def line2_truss(
     element vector, tangent
     ``EA / L^3 [-d, d] [-d, d]^T + N / L [[I, -I], [-I, I]]``.
     """
-    X = _check_block("coords", coords, 2)
-    u = _check_block("displacement", displacement, 2)
-    if u.shape != X.shape:
-        raise ValueError(f"displacement has shape {u.shape}, coords {X.shape}")
+    X, u = _line2_blocks(coords, displacement)
     ne = X.shape[0]
     EA = _per_element("axial_stiffness", axial_stiffness, ne)
     if np.any(EA < 0.0):
@@ -422,10 +436,7 @@ def line2_pressure(
     tangent : ndarray, shape (ne, 4, 4)
         d residual / d u [N/m], the (unsymmetric) load stiffness of the follower load.
     """
-    X = _check_block("coords", coords, 2)
-    u = _check_block("displacement", displacement, 2)
-    if u.shape != X.shape:
-        raise ValueError(f"displacement has shape {u.shape}, coords {X.shape}")
+    X, u = _line2_blocks(coords, displacement)
     ne = X.shape[0]
     scale = 0.5 * _per_element("pressure", pressure, ne) * _per_element("thickness", thickness, ne)
     x = X + u
@@ -474,10 +485,7 @@ def line2_spring(
     With ``d = u2 - u1`` and ``D = k_a e e^T + k_t n n^T``: energy ``d^T D d / 2``, residual
     ``[-D d, D d]``, tangent ``[[D, -D], [-D, D]]``.
     """
-    X = _check_block("coords", coords, 2)
-    u = _check_block("displacement", displacement, 2)
-    if u.shape != X.shape:
-        raise ValueError(f"displacement has shape {u.shape}, coords {X.shape}")
+    X, u = _line2_blocks(coords, displacement)
     ne = X.shape[0]
     ka = _per_element("axial_stiffness", axial_stiffness, ne)
     kt = _per_element("transverse_stiffness", transverse_stiffness, ne)
@@ -495,7 +503,7 @@ def line2_spring(
     energy = 0.5 * np.einsum("ei,ei->e", d, f)
     if not tangent:
         return ElementArrays(residual, None, energy)
-    K = np.einsum("ab,eij->eaibj", np.array([[1.0, -1.0], [-1.0, 1.0]]), D).reshape(ne, 4, 4)
+    K = _two_node_tangent(D)
     return ElementArrays(residual, K, energy)
 
 
@@ -581,10 +589,7 @@ def line2_inflated_membrane(
     ``[[k, -k], [-k, k]]`` with ``k = (dN/dc d^2/c^2 + N a^2/c^3) t t^T + N/c (I - t t^T)``.
     Equations: ``docs/theory/fe.md``, section "Sidewall".
     """
-    X = _check_block("coords", coords, 2)
-    u = _check_block("displacement", displacement, 2)
-    if u.shape != X.shape:
-        raise ValueError(f"displacement has shape {u.shape}, coords {X.shape}")
+    X, u = _line2_blocks(coords, displacement)
     ne = X.shape[0]
     p = _per_element("pressure", pressure, ne)
     length = _per_element("arc_length", arc_length, ne)
@@ -622,5 +627,5 @@ def line2_inflated_membrane(
     k = ((stiffness * d**2 / c**2 + force * a**2 / c**3)[:, None, None] * tt) + (
         (force / c)[:, None, None] * (np.eye(2)[None] - tt)
     )
-    K = np.einsum("ab,eij->eaibj", np.array([[1.0, -1.0], [-1.0, 1.0]]), k).reshape(ne, 4, 4)
+    K = _two_node_tangent(k)
     return ElementArrays(residual, K, energy)

@@ -220,6 +220,21 @@ class LeadInRoad:
         return f"{self.road.describe()} with a flat lead-in to {self.flat_until:.3g} m"
 
 
+def road_level(road: Road, start: float) -> float:
+    """The road's level around ``start`` [m]: the median height within +/- 0.5 m.
+
+    The median ignores a cleat or a pothole there; road runs press the tire onto this level
+    and the snapshots of hyper-reduction start from it.
+    """
+    probe = np.linspace(start - 0.5, start + 0.5, 1001)
+    return float(np.median(road.height(probe)))
+
+
+def run_averaging(speed: float, step: float) -> float:
+    """Road averaging length of a road run [m]: twice the road travel per time step."""
+    return 2.0 * speed * step
+
+
 def _blocks(rows: list[list[Any]]) -> sp.csr_matrix:
     """A CSR matrix from sparse blocks (None for zero blocks)."""
     return sp.csr_matrix(cast(Any, sp.bmat(rows, format="csr")))
@@ -791,6 +806,10 @@ class TireSystem:
         force = self.axle_force(u, zero, zero, omega)
         return LoadedState(u, deflection, omega, speed, state, force, contact)
 
+    def time_step(self, sample_rate: float) -> float:
+        """Time step of a road run at ``sample_rate`` [Hz]: ``1 / (sample_rate substeps)`` [s]."""
+        return 1.0 / (sample_rate * self.options.substeps)
+
     def solve_on_road(
         self,
         road: Road,
@@ -1005,7 +1024,7 @@ class TireSystem:
         recorded time ``t = 0`` has the road coordinate ``start`` under the axle. The equations
         of motion are integrated with ``substeps`` generalized-alpha steps per output sample.
         """
-        h = 1.0 / (sample_rate * self.options.substeps)
+        h = self.time_step(sample_rate)
         steps = round(duration / h)
         if steps < 2:
             raise ValueError(
@@ -1018,9 +1037,7 @@ class TireSystem:
         window = float(np.max(np.abs(self.X[self.contact_nodes, 0])))
         lead = speed * lead_steps * h  # a whole number of samples: t = 0 sits at `start`
         first = start - lead
-        # the road's level around the start: the median ignores a cleat or a pothole there
-        probe = np.linspace(start - 0.5, start + 0.5, 1001)
-        level = float(np.median(road.height(probe)))
+        level = road_level(road, start)
         blended = LeadInRoad(
             road,
             level=level,
@@ -1033,7 +1050,7 @@ class TireSystem:
             speed=speed,
             start=first,
             reference_height=level,
-            averaging=2.0 * speed * h,
+            averaging=run_averaging(speed, h),
         )
         state = free
         structure = _Structure(

@@ -31,6 +31,7 @@ from tiremodels._validation import require_positive
 from tiremodels.doe.runner import RunStore, Task, run_tasks
 from tiremodels.fe.solvers import eigenmodes
 from tiremodels.fetire.model import FETire
+from tiremodels.fetire.system import road_level, run_averaging
 from tiremodels.road import parse_road_spec
 
 __all__ = [
@@ -117,21 +118,14 @@ def _model(blob: bytes) -> FETire:
     return model
 
 
-def _level(plan: SnapshotPlan) -> float:
-    road = parse_road_spec(plan.road)
-    probe = np.linspace(plan.start - 0.5, plan.start + 0.5, 1001)
-    return float(np.median(road.height(probe)))
-
-
 def _configuration(job: _Job) -> dict[str, float]:
     """Solve one static contact configuration and its modes; write ``config_<k>.npz``."""
     plan = job.plan
     system = _model(job.model).system
     road = parse_road_spec(plan.road)
-    level = _level(plan)
+    level = road_level(road, plan.start)
     free = system.free_rolling(plan.load, plan.speed)
     position = float(configuration_positions(plan)[job.index])
-    h = 1.0 / (plan.sample_rate * system.options.substeps)
     state = system.solve_on_road(
         road,
         free.deflection,
@@ -140,7 +134,7 @@ def _configuration(job: _Job) -> dict[str, float]:
         speed=plan.speed,
         start=position,
         reference_height=level,
-        averaging=2.0 * plan.speed * h,
+        averaging=run_averaging(plan.speed, system.time_step(plan.sample_rate)),
     )
     stiffness = system.structural_tangent(state)
     symmetric = sp.csr_matrix(0.5 * (stiffness + stiffness.T))
