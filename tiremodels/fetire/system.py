@@ -46,6 +46,8 @@ __all__ = [
     "LeadInRoad",
     "LoadedState",
     "RoadRunOutput",
+    "RunSchedule",
+    "SteadyStates",
     "TireSystem",
 ]
 
@@ -255,6 +257,36 @@ class CavityCoupling(NamedTuple):
     rim_force: FloatArray | None
 
 
+class RunSchedule(NamedTuple):
+    """When and where a road run steps (:meth:`TireSystem.run_schedule`).
+
+    Attributes
+    ----------
+    step : float
+        Time step [s].
+    lead_steps : int
+        Steps of the lead-in before the recorded ``t = 0``.
+    times : ndarray
+        Time of every step since the start of the lead-in [s].
+    samples : ndarray of int
+        Indices into ``times`` of the output samples.
+    level : float
+        Flat level of the road around the start [m].
+    first : float
+        Road coordinate under the axle at the start of the lead-in [m].
+    road : LeadInRoad
+        The road with its flat lead-in.
+    """
+
+    step: float
+    lead_steps: int
+    times: FloatArray
+    samples: IntArray
+    level: float
+    first: float
+    road: LeadInRoad
+
+
 def _boundary_force(cavity: Cavity, boundary: str, width: float) -> FloatArray:
     """``R`` (2, n_a) [m^2]: ``R p`` is the resultant of the pressure on a cavity boundary.
 
@@ -316,7 +348,119 @@ class _Structure:
         return self.r0 + self.K0 @ (u - self.u0), self.K0
 
 
-class TireSystem:
+class SteadyStates:
+    """Pressing to a load and the free-rolling spin, for any system with ``solve_state``.
+
+    Shared by the full :class:`TireSystem` and the reduced model
+    (:class:`~tiremodels.mor.reduced.ReducedSystem`): both search the deflection and the spin
+    by secants over their own :meth:`solve_state`.
+    """
+
+    _free: dict[tuple[float, float], LoadedState]
+
+    def solve_state(
+        self,
+        road: Road,
+        deflection: float,
+        *,
+        omega: float = 0.0,
+        speed: float = 0.0,
+        start: float = 0.0,
+        reference_height: float = 0.0,
+        guess: LoadedState | None = None,
+    ) -> LoadedState:
+        """Static or steady-rolling state at a deflection (see :meth:`TireSystem.solve_state`)."""
+        raise NotImplementedError
+
+    def inflated_radius(self) -> float:
+        """Radius of the inflated tread surface at the bottom [m]."""
+        raise NotImplementedError
+
+    def press_to_load(
+        self,
+        road: Road,
+        load: float,
+        *,
+        omega: float = 0.0,
+        speed: float = 0.0,
+        start: float = 0.0,
+        reference_height: float = 0.0,
+        guess: LoadedState | None = None,
+        stiffness_guess: float = 2.0e5,
+    ) -> LoadedState:
+        """The state whose vertical contact force equals ``load`` [N] (secant on deflection).
+
+        Raises
+        ------
+        ConvergenceError
+            If the load is not reached within 20 secant steps.
+        """
+        require_positive("load", load, "N")
+        options: dict[str, Any] = dict(
+            omega=omega, speed=speed, start=start, reference_height=reference_height
+        )
+        state = (
+            guess
+            if guess is not None
+            else self.solve_state(road, load / stiffness_guess, **options)
+        )
+        if guess is not None:
+            state = self.solve_state(road, guess.deflection, guess=guess, **options)
+        previous: LoadedState | None = None
+        for _ in range(20):
+            fz = state.contact.total_force[1]
+            if abs(fz - load) <= LOAD_TOLERANCE * load:
+                return state
+            if previous is None:
+                slope = stiffness_guess
+            else:
+                dfz = fz - previous.contact.total_force[1]
+                dd = state.deflection - previous.deflection
+                slope = dfz / dd if abs(dd) > 0 and dfz > 0 else stiffness_guess
+            step = float(np.clip((load - fz) / slope, -0.5 * state.deflection, 0.02))
+            previous = state
+            state = self.solve_state(
+                road,
+                state.deflection + step,
+                guess=state,
+                **options,
+            )
+        raise ConvergenceError(
+            f"vertical force {state.contact.total_force[1]:.6g} N did not reach {load:.6g} N",
+            step=state.deflection,
+        )
+
+    def free_rolling(self, load: float, speed: float, road: Road | None = None) -> LoadedState:
+        """Steady rolling at ``speed`` [m/s] and ``load`` [N] with the spin where ``Fx = 0``."""
+        require_positive("speed", speed, "m/s")
+        key = (float(load), float(speed))
+        if road is None and key in self._free:
+            return self._free[key]
+        flat = FlatRoad() if road is None else road
+        static = self.press_to_load(flat, load)
+        radius = self.inflated_radius() - static.deflection / 3.0
+        omegas = [speed / radius, speed / radius * 1.001]
+        states = []
+        state = static
+        for omega in omegas:
+            state = self.press_to_load(flat, load, omega=omega, speed=speed, guess=state)
+            states.append(state)
+        for _ in range(15):
+            f0, f1 = states[-2].force[0], states[-1].force[0]
+            if abs(f1) <= 1e-3 * load:
+                if road is None:
+                    self._free[key] = states[-1]
+                return states[-1]
+            w0, w1 = states[-2].omega, states[-1].omega
+            omega = w1 - f1 * (w1 - w0) / (f1 - f0) if f1 != f0 else w1 * 1.001
+            state = self.press_to_load(flat, load, omega=omega, speed=speed, guess=states[-1])
+            states.append(state)
+        raise ConvergenceError(
+            f"free rolling: Fx = {states[-1].force[0]:.4g} N at omega = {states[-1].omega:.6g}"
+        )
+
+
+class TireSystem(SteadyStates):
     """The discrete FE tire of given parameters and options.
 
     Parameters
@@ -866,60 +1010,6 @@ class TireSystem:
         )
         return self._loaded_state(final, u, deflection, omega, speed)
 
-    def press_to_load(
-        self,
-        road: Road,
-        load: float,
-        *,
-        omega: float = 0.0,
-        speed: float = 0.0,
-        start: float = 0.0,
-        reference_height: float = 0.0,
-        guess: LoadedState | None = None,
-        stiffness_guess: float = 2.0e5,
-    ) -> LoadedState:
-        """The state whose vertical contact force equals ``load`` [N] (secant on deflection).
-
-        Raises
-        ------
-        ConvergenceError
-            If the load is not reached within 20 secant steps.
-        """
-        require_positive("load", load, "N")
-        options: dict[str, Any] = dict(
-            omega=omega, speed=speed, start=start, reference_height=reference_height
-        )
-        state = (
-            guess
-            if guess is not None
-            else self.solve_state(road, load / stiffness_guess, **options)
-        )
-        if guess is not None:
-            state = self.solve_state(road, guess.deflection, guess=guess, **options)
-        previous: LoadedState | None = None
-        for _ in range(20):
-            fz = state.contact.total_force[1]
-            if abs(fz - load) <= LOAD_TOLERANCE * load:
-                return state
-            if previous is None:
-                slope = stiffness_guess
-            else:
-                dfz = fz - previous.contact.total_force[1]
-                dd = state.deflection - previous.deflection
-                slope = dfz / dd if abs(dd) > 0 and dfz > 0 else stiffness_guess
-            step = float(np.clip((load - fz) / slope, -0.5 * state.deflection, 0.02))
-            previous = state
-            state = self.solve_state(
-                road,
-                state.deflection + step,
-                guess=state,
-                **options,
-            )
-        raise ConvergenceError(
-            f"vertical force {state.contact.total_force[1]:.6g} N did not reach {load:.6g} N",
-            step=state.deflection,
-        )
-
     # ------------------------------------------------------------------ axle reaction
 
     def axle_force(
@@ -973,38 +1063,39 @@ class TireSystem:
         my = -float(np.sum(position[:, 1] * reaction[:, 0] - position[:, 0] * reaction[:, 1]))
         return fx, fz, my
 
-    # ------------------------------------------------------------------ free rolling
-
-    def free_rolling(self, load: float, speed: float, road: Road | None = None) -> LoadedState:
-        """Steady rolling at ``speed`` [m/s] and ``load`` [N] with the spin where ``Fx = 0``."""
-        require_positive("speed", speed, "m/s")
-        key = (float(load), float(speed))
-        if road is None and key in self._free:
-            return self._free[key]
-        flat = FlatRoad() if road is None else road
-        static = self.press_to_load(flat, load)
-        radius = self.inflated_radius() - static.deflection / 3.0
-        omegas = [speed / radius, speed / radius * 1.001]
-        states = []
-        state = static
-        for omega in omegas:
-            state = self.press_to_load(flat, load, omega=omega, speed=speed, guess=state)
-            states.append(state)
-        for _ in range(15):
-            f0, f1 = states[-2].force[0], states[-1].force[0]
-            if abs(f1) <= 1e-3 * load:
-                if road is None:
-                    self._free[key] = states[-1]
-                return states[-1]
-            w0, w1 = states[-2].omega, states[-1].omega
-            omega = w1 - f1 * (w1 - w0) / (f1 - f0) if f1 != f0 else w1 * 1.001
-            state = self.press_to_load(flat, load, omega=omega, speed=speed, guess=states[-1])
-            states.append(state)
-        raise ConvergenceError(
-            f"free rolling: Fx = {states[-1].force[0]:.4g} N at omega = {states[-1].omega:.6g}"
-        )
-
     # ------------------------------------------------------------------ road run
+
+    def run_schedule(
+        self, road: Road, speed: float, duration: float, sample_rate: float, start: float
+    ) -> RunSchedule:
+        """Time steps, lead-in and road of a road run (see :meth:`road_run`).
+
+        Raises
+        ------
+        ValueError
+            If the duration holds fewer than two time steps.
+        """
+        h = self.time_step(sample_rate)
+        steps = round(duration / h)
+        if steps < 2:
+            raise ValueError(
+                f"duration = {duration:.6g} s at {sample_rate:.6g} Hz gives {steps} steps (>= 2)"
+            )
+        substeps = self.options.substeps
+        lead_steps = math.ceil(self.options.lead_in / h / substeps) * substeps
+        window = float(np.max(np.abs(self.X[self.contact_nodes, 0])))
+        lead = speed * lead_steps * h  # a whole number of samples: t = 0 sits at `start`
+        first = start - lead
+        level = road_level(road, start)
+        blended = LeadInRoad(
+            road,
+            level=level,
+            flat_until=first + window,
+            road_from=max(first + window + 0.1, start - lead / 3.0),
+        )
+        times: FloatArray = h * np.arange(steps + lead_steps + 1, dtype=np.float64)  # since lead-in
+        samples = np.arange(lead_steps, steps + lead_steps + 1, substeps)
+        return RunSchedule(h, lead_steps, times, samples, level, first, blended)
 
     def road_run(
         self,
@@ -1024,32 +1115,16 @@ class TireSystem:
         recorded time ``t = 0`` has the road coordinate ``start`` under the axle. The equations
         of motion are integrated with ``substeps`` generalized-alpha steps per output sample.
         """
-        h = self.time_step(sample_rate)
-        steps = round(duration / h)
-        if steps < 2:
-            raise ValueError(
-                f"duration = {duration:.6g} s at {sample_rate:.6g} Hz gives {steps} steps (>= 2)"
-            )
-        substeps = self.options.substeps
-        lead_steps = math.ceil(self.options.lead_in / h / substeps) * substeps
+        schedule = self.run_schedule(road, speed, duration, sample_rate, start)
+        h, lead_steps = schedule.step, schedule.lead_steps
         free = self.free_rolling(load, speed)
         omega = free.omega
-        window = float(np.max(np.abs(self.X[self.contact_nodes, 0])))
-        lead = speed * lead_steps * h  # a whole number of samples: t = 0 sits at `start`
-        first = start - lead
-        level = road_level(road, start)
-        blended = LeadInRoad(
-            road,
-            level=level,
-            flat_until=first + window,
-            road_from=max(first + window + 0.1, start - lead / 3.0),
-        )
         contact = self.road_contact(
-            blended,
+            schedule.road,
             free.deflection,
             speed=speed,
-            start=first,
-            reference_height=level,
+            start=schedule.first,
+            reference_height=schedule.level,
             averaging=run_averaging(speed, h),
         )
         state = free
@@ -1110,8 +1185,7 @@ class TireSystem:
                 None if velocity_tangent is None else _padded(velocity_tangent, size),
             )
 
-        times = h * np.arange(steps + lead_steps + 1)  # time since the start of the lead-in
-        samples = np.arange(lead_steps, steps + lead_steps + 1, self.options.substeps)
+        times, samples = schedule.times, schedule.samples
         n_out = samples.size
         out = {key: np.zeros(n_out) for key in ("Fx", "Fz", "My", "normal")}
 
