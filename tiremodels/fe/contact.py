@@ -44,6 +44,7 @@ __all__ = [
     "GapKind",
     "PenaltyKind",
     "RoadContact",
+    "VerticalTerms",
     "contact_length",
     "contact_window",
     "tributary_lengths",
@@ -233,6 +234,27 @@ def contact_length(x: ArrayLike, normal_forces: ArrayLike) -> float:
     return 4.0 * math.sqrt(float(f @ (xs - centre) ** 2) / total)
 
 
+class VerticalTerms(NamedTuple):
+    """Per-node terms of the vertical-gap contact (:meth:`RoadContact.vertical_terms`).
+
+    ``r_x, r_z`` the residual (minus the contact force) [N]; ``k_xx, k_xz, k_zx, k_zz`` the 2x2
+    tangent per node [N/m] (symmetric without friction); ``slip_damping`` the derivative of ``r_x``
+    with respect to the node's x velocity [N s/m] (None without friction); ``gaps`` [m],
+    ``normal`` and ``friction`` forces [N].
+    """
+
+    r_x: FloatArray
+    r_z: FloatArray
+    k_xx: FloatArray
+    k_xz: FloatArray
+    k_zx: FloatArray
+    k_zz: FloatArray
+    slip_damping: FloatArray | None
+    gaps: FloatArray
+    normal: FloatArray
+    friction: FloatArray
+
+
 @dataclass(frozen=True, eq=False)
 class RoadContact:
     """Node-to-road penalty contact with a road profile moving through the spatial mesh.
@@ -363,9 +385,9 @@ class RoadContact:
     def _road_profile(self, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Surface height ``h + road_offset`` [m], h' [-] and h'' [1/m] at road coordinates s."""
         d = self.slope_step
-        h0 = self.road.height(s)
-        hp = self.road.height(s + d)
-        hm = self.road.height(s - d)
+        n = s.size
+        heights = self.road.height(np.concatenate([s, s + d, s - d]))  # one call: cheaper
+        h0, hp, hm = heights[:n], heights[n : 2 * n], heights[2 * n :]
         return h0 + self.road_offset, (hp - hm) / (2.0 * d), (hp - 2.0 * h0 + hm) / d**2
 
     def gaps(self, positions: ArrayLike, time: float = 0.0) -> FloatArray:
@@ -529,6 +551,52 @@ class RoadContact:
         if self.gap == "normal":
             return self._normal_gap_state(current, time, stiffness, node_velocity, n_dofs)
 
+        terms = self.vertical_terms(current, time, stiffness, node_velocity)
+        velocity_tangent: sp.csr_matrix | None = None
+        if terms.slip_damping is not None:
+            velocity_tangent = sp.csr_matrix(
+                (terms.slip_damping, (2 * ids, 2 * ids)), shape=(n_dofs, n_dofs)
+            )
+        r_x, r_z, k_xx, k_xz = terms.r_x, terms.r_z, terms.k_xx, terms.k_xz
+        k_zx, k_zz = terms.k_zx, terms.k_zz
+        gaps, normal, friction = terms.gaps, terms.normal, terms.friction
+        return self._state(
+            n_dofs,
+            np.stack([r_x, r_z], axis=1),
+            np.stack([np.stack([k_xx, k_xz], axis=1), np.stack([k_zx, k_zz], axis=1)], axis=1),
+            velocity_tangent,
+            gaps,
+            normal,
+            friction,
+        )
+
+    def vertical_terms(
+        self,
+        current: FloatArray,
+        time: float,
+        stiffness: FloatArray,
+        node_velocity: FloatArray | None = None,
+    ) -> VerticalTerms:
+        """Per-node force and tangent terms of the vertical-gap contact (see :meth:`forces`).
+
+        Parameters
+        ----------
+        current : ndarray, shape (n_candidates, 2)
+            Current positions of the candidate nodes [m].
+        time : float
+            Time [s].
+        stiffness : ndarray, shape (n_candidates,)
+            Node penalty stiffness [N/m] (:meth:`node_stiffness`).
+        node_velocity : ndarray, shape (n_candidates, 2), optional
+            Material velocity of the nodes [m/s]; friction is skipped without it.
+
+        Returns
+        -------
+        VerticalTerms
+            Residual components [N], the 2x2 tangent per node [N/m], the friction velocity
+            tangent on the x dofs [N s/m] (None without friction), gaps, normal and friction
+            forces. A reduced model projects these on its basis without sparse matrices.
+        """
         surface, slope, curvature = self._profile(current[:, 0], time)
         gaps = current[:, 1] - surface
         depth, on = self._penalty(gaps)
@@ -539,11 +607,11 @@ class RoadContact:
         r_z = -normal
         k_xx = stiffness * on * slope**2 + normal * curvature
         k_xz = -stiffness * on * slope
-        k_zx = k_xz.copy()
+        k_zx = k_xz
         k_zz = stiffness * on
 
-        friction = np.zeros(ids.size)
-        velocity_tangent: sp.csr_matrix | None = None
+        friction = np.zeros(gaps.size)
+        slip_damping: FloatArray | None = None
         if node_velocity is not None:
             slip = node_velocity[:, 0] + self.speed
             shape = np.tanh(slip / self.slip_regularisation)
@@ -553,17 +621,9 @@ class RoadContact:
             k_xx = k_xx + self.friction * shape * stiffness * on * slope
             k_xz = k_xz - self.friction * shape * stiffness * on
             dr_dv = self.friction * normal * (1.0 - shape**2) / self.slip_regularisation
-            velocity_tangent = sp.csr_matrix((dr_dv, (2 * ids, 2 * ids)), shape=(n_dofs, n_dofs))
+            slip_damping = dr_dv
 
-        return self._state(
-            n_dofs,
-            np.stack([r_x, r_z], axis=1),
-            np.stack([np.stack([k_xx, k_xz], axis=1), np.stack([k_zx, k_zz], axis=1)], axis=1),
-            velocity_tangent,
-            gaps,
-            normal,
-            friction,
-        )
+        return VerticalTerms(r_x, r_z, k_xx, k_xz, k_zx, k_zz, slip_damping, gaps, normal, friction)
 
     def _normal_gap_state(
         self,

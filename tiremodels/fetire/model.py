@@ -329,6 +329,7 @@ class FETire(TireModel):
             frequencies, shapes = eigenmodes(
                 stiffness, system.mass, count, shift=-1.0, fixed=system.fixed
             )
+        shapes = self._displacement_shapes(shapes)
         rows: list[dict[str, Any]] = []
         for k, frequency in enumerate(frequencies):
             if frequency > rig.max_frequency or frequency <= 0.0:
@@ -355,6 +356,10 @@ class FETire(TireModel):
                   "tire when rolling; structure and cavity modes are computed uncoupled",
                   "damping_ratio": "Rayleigh damping of the structure; NaN for the cavity"},
         )  # fmt: skip
+
+    def _displacement_shapes(self, shapes: FloatArray) -> FloatArray:
+        """Mode shapes as displacements of the mesh (a reduced model expands its coordinates)."""
+        return shapes
 
     def _cavity_modes(
         self, state: LoadedState | None, omega: float, max_frequency: float

@@ -807,6 +807,7 @@ class TireSystem(SteadyStates):
         start: float = 0.0,
         reference_height: float = 0.0,
         averaging: float | None = None,
+        inflated_radius: float | None = None,
     ) -> RoadContact:
         """Contact of the tread window with ``road``, raised ``deflection`` above the tread.
 
@@ -815,9 +816,11 @@ class TireSystem(SteadyStates):
         (:class:`~tiremodels.road.AveragedRoad`): features shorter than the spacing cannot be
         resolved, and the average has the continuous slope the contact tangent needs. A road
         run passes ``averaging`` = twice the road travel per time step: road content the time
-        step cannot resolve is filtered out the same way (above ``1 / (2 h)`` Hz).
+        step cannot resolve is filtered out the same way (above ``1 / (2 h)`` Hz). A reduced
+        model passes its own ``inflated_radius`` [m] (default: this system's).
         """
-        offset = -self.inflated_radius() - reference_height + deflection
+        radius = self.inflated_radius() if inflated_radius is None else inflated_radius
+        offset = -radius - reference_height + deflection
         width = max(self.road_averaging, 0.0 if averaging is None else averaging)
         seen = road if isinstance(road, FlatRoad) else AveragedRoad(road, width)
         return RoadContact(

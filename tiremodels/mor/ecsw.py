@@ -51,6 +51,7 @@ __all__ = [
     "SamplingResult",
     "ecsw_lp",
     "ecsw_nnls",
+    "ecsw_per_group",
     "training_matrix",
 ]
 
@@ -413,6 +414,7 @@ def training_matrix(
     groups: Sequence[str] | None = None,
     *,
     normalize: bool = False,
+    reference: ArrayLike | None = None,
 ) -> tuple[FloatArray, FloatArray, dict[str, int]]:
     """ECSW training matrix ``G`` and target ``b = G 1`` of an assembler's element groups.
 
@@ -439,6 +441,11 @@ def training_matrix(
         ``||G xi - b|| <= tau ||b||`` then bounds the root-mean-square of the per-state relative
         errors by ``tau``. Without it, states with large forces dominate. Then ``G`` is
         dimensionless [-].
+    reference : array_like, shape (n_dofs,), optional
+        Train the force increments ``V^T (r_e(u_j) - r_e(u_ref))`` instead of the forces: the
+        reduced model then evaluates ``V^T r(u_ref) + sum_e xi_e V^T (r_e(u) - r_e(u_ref))``.
+        In an inflated, loaded tire the element forces (pressure, membrane tension, prestressed
+        rubber) nearly cancel; their increments do not, so the sampling stays accurate.
 
     Returns
     -------
@@ -473,6 +480,12 @@ def training_matrix(
     if len(set(names)) != len(names) or not names:
         raise ValueError(f"groups = {names} must name each group once, at least one")
 
+    base: FloatArray | None = None
+    if reference is not None:
+        base = np.asarray(reference, dtype=np.float64)
+        if base.shape != (n_dofs,):
+            raise ValueError(f"reference has shape {base.shape}, expected ({n_dofs},)")
+
     k, n_states = V.shape[1], U.shape[0]
     blocks = []
     for name in names:
@@ -481,6 +494,8 @@ def training_matrix(
         residuals = np.stack(
             [assembler.element_arrays(name, u, tangent=False).residual for u in U]
         )  # (n_states, ne, n_dof_e)
+        if base is not None:
+            residuals -= assembler.element_arrays(name, base, tangent=False).residual[None]
         blocks.append(np.einsum("eik,sei->ske", projector, residuals).reshape(k * n_states, -1))
     G = np.concatenate(blocks, axis=1)
     if normalize:
@@ -497,3 +512,72 @@ def training_matrix(
         G = (per_state / forces[:, None, None]).reshape(k * n_states, -1)
     layout = {name: assembler.n_elements(name) for name in names}
     return G, G.sum(axis=1), layout
+
+
+def ecsw_per_group(
+    G: ArrayLike,
+    b: ArrayLike,
+    layout: Mapping[str, int],
+    tolerance: float,
+    method: SamplingMethod = "nnls",
+) -> SamplingResult:
+    """Sample every element group on its own target, so the groups cannot trade errors.
+
+    Group ``g`` (its columns ``G_g`` in the order of ``layout``) is sampled for ``b_g = G_g 1``
+    with the absolute accuracy ``tau ||b|| / n_groups``, i.e. the relative tolerance
+    ``min(tau ||b|| / (n_groups ||b_g||), 1/2)``; by the triangle inequality the union meets
+    ``||G xi - b|| <= tau ||b||``. Sampling the groups together lets a large force of one group
+    (e.g. the inflation pressure) be matched by elements of another and fails on an inflated
+    tire; apart, every kernel keeps its own few elements.
+
+    Parameters
+    ----------
+    G, b : array_like
+        Training matrix and target (:func:`training_matrix`).
+    layout : Mapping[str, int]
+        Columns of every group, in order.
+    tolerance : float
+        ``tau`` > 0 [-].
+    method : {"nnls", "lp"}
+        Solver of each group's problem.
+
+    Returns
+    -------
+    SamplingResult
+        The union over the groups, in the global column numbering; ``iterations`` summed.
+    """
+    start_time = time.perf_counter()
+    matrix, rhs = _check_problem(G, b)
+    tau = require_positive("tolerance", tolerance)
+    counts = list(layout.values())
+    if sum(counts) != matrix.shape[1]:
+        raise ValueError(f"layout {dict(layout)} does not add up to {matrix.shape[1]} columns")
+    norm_b = float(np.linalg.norm(rhs))
+    solve = ecsw_nnls if method == "nnls" else ecsw_lp
+    elements, weights = [], []
+    iterations = 0
+    offset = 0
+    for count in counts:
+        block = matrix[:, offset : offset + count]
+        target = block.sum(axis=1)
+        size = float(np.linalg.norm(target))
+        if size > 0.0 and count > 0:
+            relative = min(tau * norm_b / (len(counts) * size), 0.5)
+            result = solve(block, target, relative)
+            elements.append(result.elements + offset)
+            weights.append(result.weights)
+            iterations += result.iterations
+        offset += count
+    chosen = np.concatenate(elements) if elements else np.zeros(0, np.int64)
+    values = np.concatenate(weights) if weights else np.zeros(0)
+    residual = rhs - matrix[:, chosen] @ values
+    return SamplingResult(
+        elements=chosen,
+        weights=values,
+        relative_residual=_relative(residual, norm_b),
+        tolerance=tau,
+        iterations=iterations,
+        method=method,
+        wall_time=time.perf_counter() - start_time,
+        n_columns=matrix.shape[1],
+    )

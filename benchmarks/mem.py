@@ -1,0 +1,174 @@
+"""Speed and accuracy of the MEM reduced FE tire against the full model, in one process.
+
+For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study mesh):
+
+1. **offline**: a reduction trained for the run below (``--count`` static contact
+   configurations over the recorded distance, their modes, the static training states, the
+   basis and the element sampling), each stage timed; reused from ``--folder`` when it is there
+   (then the offline times are those stored with it);
+2. **sizes**: structural + cavity dofs and evaluated elements, full vs reduced, and the ratios;
+3. **online**: the same rolling road run (``--road`` at 80 km/h, 4000 N, axle locked,
+   2000 Hz, ``--duration`` s after the 0.05 s lead-in) on both models, after both found their
+   free-rolling state (timed separately as set-up); the wall-time ratio of the runs is the
+   speed-up, measured in the same process one after the other;
+4. **accuracy**: vertical hub-force PSD per third-octave band 20-400 Hz (largest band error
+   in dB), time-history correlation of Fz and Fx, static load-deflection at 4000 N and the
+   hub-fixed modal frequencies (unloaded, below 300 Hz), reduced against full;
+5. **break-even**: the number of runs after which offline + reduced runs cost less than full
+   runs, ``offline / (t_full - t_reduced)``.
+
+The machines are shared and noisy: only the ratios mean anything.
+
+    python benchmarks/mem.py [--mesh coarse|medium|fine] [--duration S] [--count N]
+                             [--basis-tolerance T] [--sampling-tolerance T] [--folder DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tiremodels.data import tire_file
+from tiremodels.fetire import FETire
+from tiremodels.mor import ReducedFETire, ReductionSettings, SnapshotPlan, train_reduction
+from tiremodels.mor.reduced import Reduction
+from tiremodels.rigs import Modal, RoadRun, StaticLoad
+from tiremodels.road import parse_road_spec
+from tiremodels.signals import band_levels, correlation, power_spectral_density
+
+SPEED = 22.22  # m/s, 80 km/h
+LOAD = 4000.0  # N
+SAMPLE_RATE = 2000.0  # Hz
+START = 2.0  # m
+
+
+def _reduction(args: argparse.Namespace, full: FETire) -> Reduction:
+    folder = Path(args.folder) if args.folder else Path(tempfile.mkdtemp(prefix="mem-bench-"))
+    saved = folder / "reduction.npz"
+    if saved.is_file():
+        print(f"reusing the reduction in {saved}")
+        return Reduction.load(saved)[0]
+    distance = SPEED * args.duration
+    plan = SnapshotPlan(
+        road=args.road, speed=SPEED, load=LOAD, start=START, distance=distance,
+        count=args.count, modes=args.modes, cavity_modes=8, sample_rate=SAMPLE_RATE,
+    )  # fmt: skip
+    settings = ReductionSettings(
+        basis_tolerance=args.basis_tolerance, sampling_tolerance=args.sampling_tolerance
+    )
+    return train_reduction(full, plan, folder, settings, progress=True)
+
+
+def _band_errors(full: np.ndarray, reduced: np.ndarray) -> tuple[float, float]:
+    """Largest |dB| difference of third-octave band levels 20-400 Hz, and its band centre."""
+    n = full.size
+    levels = [
+        band_levels(power_spectral_density(x, SAMPLE_RATE, segment_length=n), 20.0, 400.0)
+        for x in (full, reduced)
+    ]
+    difference = np.abs(levels[1]["level_dB"].to_numpy() - levels[0]["level_dB"].to_numpy())
+    worst = int(np.argmax(difference))
+    return float(difference[worst]), float(levels[0]["nominal_Hz"].iloc[worst])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--mesh", default="medium", choices=("coarse", "medium", "fine"))
+    parser.add_argument("--duration", type=float, default=0.25)
+    parser.add_argument("--count", type=int, default=24)
+    parser.add_argument("--modes", type=int, default=20)
+    parser.add_argument("--road", default="texture:length=40,seed=3")
+    parser.add_argument("--basis-tolerance", type=float, default=1e-4)
+    parser.add_argument("--sampling-tolerance", type=float, default=2e-3)
+    parser.add_argument("--folder", default=None, help="reduction folder (reused if trained)")
+    parser.add_argument("--json", default=None, help="also write the numbers to this file")
+    args = parser.parse_args()
+
+    full = FETire.from_tir(tire_file("205/55R16"), mesh=args.mesh)
+    clock = time.perf_counter()
+    reduction = _reduction(args, full)
+    offline_here = time.perf_counter() - clock
+    reduced = ReducedFETire(full, reduction)
+    info = reduction.info
+    offline = dict(info.get("wall_time", {}))
+    offline_total = float(sum(offline.values())) or offline_here
+
+    n_full = int(info["structural_dofs"]) + int(info["cavity_dofs"])
+    n_reduced = reduction.structure_size + reduction.cavity_size
+    elements = int(info["elements"])
+    evaluated = reduced.system.forces.n_elements
+    print(f"\nmesh {args.mesh}: dofs {n_full} -> {n_reduced} (/ {n_full / n_reduced:.1f}); "
+          f"evaluated elements {elements} -> {evaluated} (/ {elements / max(evaluated, 1):.1f}); "
+          f"contact on all {full.system.contact_nodes.size} window nodes")  # fmt: skip
+    print("offline [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in offline.items()))
+
+    rig = RoadRun(
+        road=parse_road_spec(args.road), speed=SPEED, load=LOAD, start=START,
+        duration=args.duration, sample_rate=SAMPLE_RATE,
+    )  # fmt: skip
+    setups, runs, series = {}, {}, {}
+    for name, model in (("full", full), ("reduced", reduced)):
+        clock = time.perf_counter()
+        model.system.free_rolling(LOAD, SPEED)
+        setups[name] = time.perf_counter() - clock
+        clock = time.perf_counter()
+        series[name] = model.run(rig).timeseries
+        runs[name] = time.perf_counter() - clock
+        print(f"{name}: set-up {setups[name]:.2f} s, run {runs[name]:.2f} s")
+    speedup = runs["full"] / runs["reduced"]
+    with_setup = (runs["full"] + setups["full"]) / (runs["reduced"] + setups["reduced"])
+    saving = runs["full"] - runs["reduced"]
+    break_even = math.ceil(offline_total / saving) if saving > 0 else math.inf
+    print(f"speed-up of the run: {speedup:.1f}x ({with_setup:.1f}x with the set-up); "
+          f"break-even after {break_even} runs of {args.duration:g} s")  # fmt: skip
+
+    a, b = series["full"], series["reduced"]
+    band_error, band = _band_errors(a["Fz"].to_numpy(), b["Fz"].to_numpy())
+    corr = {c: correlation(a["t"], a[c], b["t"], b[c]) for c in ("Fz", "Fx")}
+    print(f"Fz PSD: largest third-octave error 20-400 Hz {band_error:.2f} dB (at {band:g} Hz); "
+          f"correlation Fz {corr['Fz']:.4f}, Fx {corr['Fx']:.4f}")  # fmt: skip
+
+    static = {
+        name: model.run(StaticLoad(loads=(LOAD,))).curve.iloc[0]
+        for name, model in (("full", full), ("reduced", reduced))
+    }
+    deflection_error = static["reduced"]["deflection"] / static["full"]["deflection"] - 1.0
+    stiffness_error = (
+        static["reduced"]["radial_stiffness"] / static["full"]["radial_stiffness"] - 1.0
+    )
+    modes = {
+        name: model.run(Modal(max_frequency=300.0)).modes
+        for name, model in (("full", full), ("reduced", reduced))
+    }
+    count = min(len(modes["full"]), len(modes["reduced"]))
+    f_full = modes["full"]["frequency"].to_numpy()[:count]
+    f_red = modes["reduced"]["frequency"].to_numpy()[:count]
+    modal_error = float(np.max(np.abs(f_red / f_full - 1.0)))
+    print(f"static at {LOAD:g} N: deflection {100 * deflection_error:+.3f} %, radial stiffness "
+          f"{100 * stiffness_error:+.3f} %; modes below 300 Hz ({count}): largest frequency "
+          f"error {100 * modal_error:.3f} %")  # fmt: skip
+
+    if args.json:
+        Path(args.json).write_text(
+            json.dumps(
+                {
+                    "mesh": args.mesh, "dofs": [n_full, n_reduced],
+                    "elements": [elements, evaluated], "offline": offline,
+                    "setup": setups, "run": runs, "speedup": speedup,
+                    "break_even": break_even, "band_error_dB": band_error,
+                    "correlation": corr, "static_deflection_error": deflection_error,
+                    "static_stiffness_error": stiffness_error, "modal_error": modal_error,
+                },
+                indent=2,
+            )
+        )  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,118 @@
+"""The MEM reduced FE tire against the full model on the same mesh (coarse 205/55R16).
+
+The reduction is :meth:`ReducedFETire.example`'s: trained once per process for a 1 cm cleat at
+10 m/s and 3000 N (the contract suite's road run). Targets from issue 6: static load-deflection
+and modal frequencies within 1 %, road-run time-history correlation >= 0.95.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tiremodels.mor import ReducedFETire, Reduction, ReductionMismatchError
+from tiremodels.mor.ecsw import ecsw_per_group
+from tiremodels.rigs import Modal, RoadRun, StaticLoad
+from tiremodels.road import parse_road_spec
+from tiremodels.signals import correlation
+
+
+@pytest.fixture(scope="module")
+def reduced() -> ReducedFETire:
+    return ReducedFETire.example()
+
+
+def test_the_reduction_is_smaller_than_the_model(reduced: ReducedFETire) -> None:
+    info = reduced.reduction.info
+    assert reduced.reduction.structure_size < info["structural_dofs"] / 4
+    assert reduced.reduction.cavity_size < info["cavity_dofs"] / 4
+    assert reduced.system.forces.n_elements < info["elements"]
+    basis = reduced.reduction.structure_basis
+    mass = reduced.full.system.mass
+    np.testing.assert_allclose(basis.T @ (mass @ basis), np.eye(basis.shape[1]), atol=1e-10)
+    # the basis vanishes on the beads the rim holds
+    assert np.abs(basis[reduced.full.system.fixed]).max() == 0.0
+
+
+def test_static_load_deflection_within_one_percent(reduced: ReducedFETire) -> None:
+    rig = StaticLoad(loads=(1500.0, 3000.0, 4500.0))
+    full = reduced.full.run(rig).curve
+    mor = reduced.run(rig).curve
+    for column in ("deflection", "radial_stiffness", "contact_length"):
+        np.testing.assert_allclose(mor[column], full[column], rtol=0.01, err_msg=column)
+
+
+def test_modal_frequencies_within_one_percent(reduced: ReducedFETire) -> None:
+    for rig in (Modal(max_frequency=250.0), Modal(max_frequency=250.0, load=3000.0)):
+        full = reduced.full.run(rig).modes
+        mor = reduced.run(rig).modes
+        assert len(mor) == len(full)
+        np.testing.assert_allclose(mor["frequency"], full["frequency"], rtol=0.01)
+        assert list(mor["label"]) == list(full["label"])
+
+
+def test_a_parameter_change_keeps_the_basis_and_stays_close(reduced: ReducedFETire) -> None:
+    # 2.5 bar on the basis trained at 2.0 bar: the operators are projected anew
+    rig = StaticLoad(loads=(3000.0,))
+    full = reduced.full.with_parameters(inflation_pressure=2.5e5).run(rig).curve
+    mor = reduced.with_parameters(inflation_pressure=2.5e5).run(rig).curve
+    nominal = reduced.run(rig).curve
+    assert mor["radial_stiffness"].iloc[0] > 1.05 * nominal["radial_stiffness"].iloc[0]
+    np.testing.assert_allclose(mor["radial_stiffness"], full["radial_stiffness"], rtol=0.02)
+
+
+def test_road_run_follows_the_full_model(reduced: ReducedFETire) -> None:
+    rig = RoadRun(
+        road=parse_road_spec("trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=0.5"),
+        speed=10.0,
+        load=3000.0,
+        distance=1.0,
+        sample_rate=1000.0,
+    )
+    full = reduced.full.run(rig).timeseries
+    mor = reduced.run(rig).timeseries
+    assert correlation(full["t"], full["Fz"], mor["t"], mor["Fz"]) >= 0.95
+    assert np.ptp(mor["Fz"]) > 0.5 * np.ptp(full["Fz"])  # the cleat is seen
+    assert abs(mor["Fz"].iloc[0] - full["Fz"].iloc[0]) < 0.01 * 3000.0
+
+
+def test_save_and_load_round_trip(reduced: ReducedFETire, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    path = reduced.save(tmp_path / "tire.npz")
+    loaded = ReducedFETire.load(path)
+    assert loaded.reduction.structure_size == reduced.reduction.structure_size
+    assert dict(loaded.parameters) == dict(reduced.parameters)
+    rig = StaticLoad(loads=(3000.0,))
+    np.testing.assert_allclose(
+        loaded.run(rig).curve["deflection"], reduced.run(rig).curve["deflection"], rtol=1e-9
+    )
+    from_tir = ReducedFETire.from_tir(reduced.properties.source, reduction=path)
+    assert from_tir.reduction.sampled_elements == reduced.reduction.sampled_elements
+
+
+def test_bad_files_and_options_are_refused(reduced: ReducedFETire, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    with pytest.raises(ValueError, match="is not a"):
+        Reduction.load(other)
+    with pytest.raises(FileNotFoundError):
+        Reduction.load(tmp_path / "missing.npz")
+    with pytest.raises(ValueError, match="needs reduction"):
+        ReducedFETire.from_tir(reduced.properties.source)
+    with pytest.raises(ReductionMismatchError, match="mesh"):
+        reduced.with_options(mesh="medium")
+    with pytest.raises(ReductionMismatchError, match="mesh"):
+        ReducedFETire(reduced.full.with_options(mesh="medium"), reduced.reduction)
+
+
+def test_per_group_sampling_meets_the_tolerance() -> None:
+    rng = np.random.default_rng(4)
+    # two groups: a large one and a small one, each of rank 3 over 40 elements
+    big = rng.normal(size=(30, 3)) @ rng.uniform(0.5, 1.5, size=(3, 40)) * 100.0
+    small = rng.normal(size=(30, 3)) @ rng.uniform(0.5, 1.5, size=(3, 40))
+    G = np.hstack([big, small])
+    b = G.sum(axis=1)
+    result = ecsw_per_group(G, b, {"big": 40, "small": 40}, 1e-6)
+    assert result.relative_residual <= 1e-6
+    assert 0 < result.n_elements <= 2 * 6  # a vertex of each rank-3 cone
+    split = result.per_group({"big": 40, "small": 40})
+    assert split["big"][0].size >= 1 and split["small"][0].size >= 1

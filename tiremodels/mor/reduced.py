@@ -1,0 +1,900 @@
+"""The hyper-reduced FE tire: Galerkin projection on a mass-orthonormal basis, sampled elements.
+
+The full equations of :class:`~tiremodels.fetire.system.TireSystem` are projected on
+
+    u = u_0 + V_s q,        p = V_a q_a
+
+(``u_0`` the free-rolling state the basis was trained about, ``V_s^T M V_s = I``,
+``V_a^T M_a V_a = I``, :mod:`tiremodels.mor.basis`). Every constant operator (mass, Rayleigh
+damping, the ALE matrices ``G``, ``K_Omega`` and the centrifugal load, the cavity and its coupling
+``S``) is projected once when the reduced system is built. The nonlinear internal force is the
+ECSW sum over the sampled elements only (:mod:`tiremodels.mor.ecsw`),
+
+    f_r(q) = sum_{e sampled} xi_e V_e^T r_e(u_0 + V_s q),   K_r = sum xi_e V_e^T K_e V_e,
+
+each group evaluated by the FE core's subset kernels
+(:meth:`~tiremodels.fe.assembly.Assembler.element_arrays`). The penalty contact stays on every
+potential contact node: it is evaluated on the contact window's nodes and their surface
+neighbours only (``u_c = u_0,c + V_c q``) and projected with ``V_c``. The axle force is the
+reaction on the rim as in the full model, from the elements touching the rim and the fixed rows
+of the projected operators. Static and rolling states, modes and road runs use the same solvers
+and integrator as the full model (:mod:`tiremodels.fe.solvers`), on dense matrices of the
+reduced size. Equations: ``docs/theory/mem.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple, cast
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from tiremodels.fe.assembly import Assembler
+from tiremodels.fe.contact import ContactState, RoadContact
+from tiremodels.fe.solvers import GeneralizedAlpha, integrate, load_stepping
+from tiremodels.fetire.system import (
+    RAYLEIGH_FREQUENCIES,
+    LoadedState,
+    RoadRunOutput,
+    SteadyStates,
+    TireSystem,
+    _ScaledRoad,
+    run_averaging,
+)
+from tiremodels.road import Road
+
+__all__ = ["ReducedState", "ReducedSystem", "Reduction"]
+
+logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Format tag of a saved reduction file.
+FILE_FORMAT = "tiremodels-reduction-1"
+
+
+@dataclass(frozen=True, eq=False)
+class Reduction:
+    """A trained reduction of one FE tire mesh: basis, offset and sampled elements.
+
+    Attributes
+    ----------
+    offset : ndarray, shape (n_s,)
+        ``u_0``, the displacement the basis is trained about [m] (the free-rolling state).
+    structure_basis : ndarray, shape (n_s, k_s)
+        ``V_s``, mass-orthonormal [1/sqrt(kg)].
+    cavity_basis : ndarray, shape (n_a, k_a)
+        ``V_a``, orthonormal in the acoustic mass (``k_a = 0`` without a cavity).
+    sampled : Mapping[str, tuple[ndarray, ndarray]]
+        Per element group: sampled element indices and their ECSW weights; a group not listed is
+        evaluated on all its elements with weight 1.
+    info : Mapping[str, Any]
+        How it was trained (plan, tolerances, sizes, offline wall times), JSON-serialisable.
+    """
+
+    offset: FloatArray
+    structure_basis: FloatArray
+    cavity_basis: FloatArray
+    sampled: Mapping[str, tuple[IntArray, FloatArray]]
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n_s = np.shape(self.structure_basis)[0]
+        if np.shape(self.offset) != (n_s,):
+            raise ValueError(
+                f"offset has shape {np.shape(self.offset)}, expected ({n_s},) like the basis"
+            )
+        for name, (elements, weights) in self.sampled.items():
+            if np.shape(elements) != np.shape(weights):
+                raise ValueError(f"sampled[{name!r}]: elements and weights differ in length")
+            if np.any(np.asarray(weights) <= 0.0):
+                raise ValueError(f"sampled[{name!r}]: weights must be > 0")
+
+    @property
+    def structure_size(self) -> int:
+        """Reduced structural dofs ``k_s``."""
+        return int(self.structure_basis.shape[1])
+
+    @property
+    def cavity_size(self) -> int:
+        """Reduced cavity dofs ``k_a``."""
+        return int(self.cavity_basis.shape[1]) if self.cavity_basis.size else 0
+
+    @property
+    def sampled_elements(self) -> int:
+        """Number of sampled (evaluated) elements over all sampled groups."""
+        return int(sum(np.size(e) for e, _ in self.sampled.values()))
+
+    def save(self, path: str | os.PathLike[str], model_blob: bytes = b"") -> Path:
+        """Write the reduction (and optionally a pickled model) to one ``.npz`` file, atomically.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
+        target = Path(path)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        arrays: dict[str, Any] = {
+            "format": np.array(FILE_FORMAT),
+            "offset": self.offset,
+            "structure_basis": self.structure_basis,
+            "cavity_basis": self.cavity_basis,
+            "groups": np.array(list(self.sampled), dtype=str),
+            "info": np.array(json.dumps(dict(self.info), default=str)),
+            "model": np.frombuffer(model_blob, dtype=np.uint8),
+        }
+        for name, (elements, weights) in self.sampled.items():
+            arrays[f"elements__{name}"] = np.asarray(elements, dtype=np.int64)
+            arrays[f"weights__{name}"] = np.asarray(weights, dtype=np.float64)
+        partial = target.with_name(f".{target.stem}.partial.npz")
+        np.savez(partial, **arrays)
+        os.replace(partial, target)
+        return target
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> tuple[Reduction, bytes]:
+        """Read a file written by :meth:`save`: the reduction and the model blob.
+
+        Raises
+        ------
+        FileNotFoundError
+            If the file does not exist.
+        ValueError
+            If it is not a reduction file of this format.
+        """
+        source = Path(path)
+        if not source.is_file():
+            raise FileNotFoundError(f"reduction file {source} does not exist")
+        with np.load(source, allow_pickle=False) as data:
+            if "format" not in data or str(data["format"]) != FILE_FORMAT:
+                raise ValueError(f"{source} is not a {FILE_FORMAT} file")
+            sampled = {
+                str(name): (data[f"elements__{name}"], data[f"weights__{name}"])
+                for name in data["groups"]
+            }
+            reduction = cls(
+                offset=data["offset"],
+                structure_basis=data["structure_basis"],
+                cavity_basis=data["cavity_basis"],
+                sampled=sampled,
+                info=json.loads(str(data["info"])),
+            )
+            blob = data["model"].tobytes()
+        return reduction, blob
+
+
+@dataclass(frozen=True)
+class ReducedState(LoadedState):
+    """A converged reduced state; ``u`` is the reconstructed displacement, ``q`` its coordinates."""
+
+    q: FloatArray | None = None
+
+
+class _Part(NamedTuple):
+    name: str
+    elements: IntArray
+    basis: FloatArray  # (ne, n_dof_e, k): V at the element dofs
+    weighted: FloatArray  # (ne * n_dof_e, k): xi_e V_e, stacked
+
+
+#: Element kinds whose force is linear in the displacement: projected exactly, never sampled.
+LINEAR_KINDS = ("spring",)
+
+
+class ProjectedForces:
+    """The reduced internal force ``f_r(q)`` and tangent ``K_r(q)`` over the sampled elements.
+
+    With ``u = u_ref + V q``,
+
+        f_r(q) = V^T r(u_ref) + sum_e xi_e V_e^T (r_e(u) - r_e(u_ref)) + K_lin q
+
+    over the sampled elements of the nonlinear groups (ECSW weights ``xi`` trained on the force
+    increments, :func:`~tiremodels.mor.ecsw.training_matrix` with ``reference``), and the exact
+    projection ``K_lin = V^T K V`` of the linear groups (:data:`LINEAR_KINDS`). The constant
+    ``V^T r(u_ref)`` comes from one full residual.
+
+    Parameters
+    ----------
+    assembler : Assembler
+        The full model's element groups.
+    basis : ndarray, shape (n_dofs, k)
+        ``V``.
+    sampled : Mapping[str, tuple[ndarray, ndarray]]
+        Sampled elements and weights per nonlinear group; a nonlinear group not listed is
+        evaluated on all its elements.
+    reference : ndarray, shape (n_dofs,)
+        ``u_ref`` [m].
+    """
+
+    def __init__(
+        self,
+        assembler: Assembler,
+        basis: FloatArray,
+        sampled: Mapping[str, tuple[IntArray, FloatArray]],
+        reference: FloatArray,
+    ) -> None:
+        self.assembler = assembler
+        self.size = k = int(basis.shape[1])
+        self.basis = basis
+        self.reference = reference
+        self.linear = np.zeros((k, k))
+        parts = []
+        for name, group in assembler.groups.items():
+            dofs = assembler.mesh.element_dofs(group.block)
+            if group.kind in LINEAR_KINDS:
+                arrays = assembler.element_arrays(name, reference)
+                assert arrays.tangent is not None
+                local = basis[dofs]
+                self.linear += local.reshape(-1, k).T @ np.matmul(arrays.tangent, local).reshape(
+                    -1, k
+                )
+                continue
+            if name in sampled:
+                elements = np.asarray(sampled[name][0], dtype=np.int64)
+                weights = np.asarray(sampled[name][1], dtype=np.float64)
+            else:
+                elements = np.arange(assembler.n_elements(name), dtype=np.int64)
+                weights = np.ones(elements.size)
+            if elements.size == 0:
+                continue
+            local = basis[dofs[elements]]
+            weighted = (weights[:, None, None] * local).reshape(-1, k)
+            parts.append(_Part(name, elements, local, weighted))
+        self.parts = tuple(parts)
+        self.correction = self._constant(assembler)
+
+    def _constant(self, assembler: Assembler) -> FloatArray:
+        """``V^T r(u_ref) - sum_e xi_e V_e^T r_e(u_ref)`` for the given element groups."""
+        exact = self.basis.T @ assembler.assemble(self.reference, tangent=False).residual
+        sampled, _ = self._sampled(self.reference, tangent=False, assembler=assembler)
+        result: FloatArray = exact - sampled
+        return result
+
+    @property
+    def n_elements(self) -> int:
+        """Elements evaluated online."""
+        return int(sum(part.elements.size for part in self.parts))
+
+    def __call__(
+        self, q: FloatArray, *, tangent: bool = True, assembler: Assembler | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Reduced residual [N] and tangent [N/m] at the reduced coordinates ``q``.
+
+        With another ``assembler`` (e.g. a scaled inflation pressure) the constant
+        ``V^T r(u_ref)`` is computed anew for it.
+        """
+        u = self.reference + self.basis @ q
+        residual, stiffness = self._sampled(u, tangent=tangent, assembler=assembler)
+        constant = self.correction if assembler is None else self._constant(assembler)
+        return residual + constant + self.linear @ q, stiffness + self.linear
+
+    def _sampled(
+        self, u: FloatArray, *, tangent: bool, assembler: Assembler | None
+    ) -> tuple[FloatArray, FloatArray]:
+        groups = self.assembler if assembler is None else assembler
+        k = self.size
+        residual = np.zeros(k)
+        stiffness = np.zeros((k, k))
+        for part in self.parts:
+            arrays = groups.element_arrays(part.name, u, part.elements, tangent=tangent)
+            residual += part.weighted.T @ arrays.residual.ravel()
+            if tangent:
+                assert arrays.tangent is not None
+                product = np.matmul(arrays.tangent, part.basis)  # (ne, n_dof_e, k)
+                stiffness += part.weighted.T @ product.reshape(-1, k)
+        return residual, stiffness
+
+
+class _ReducedAle:
+    """Projected ALE terms, exact in the spin: ``G ~ Omega``, ``K_Omega, f_cf ~ Omega^2``."""
+
+    def __init__(self, system: TireSystem, basis: FloatArray, offset: FloatArray) -> None:
+        G, K, f = system.ale_terms(1.0)
+        self.gyroscopic = basis.T @ (G @ basis)
+        self.softening = basis.T @ (K @ basis)
+        self.load = basis.T @ (K @ offset + f)  # V^T (K_Omega u_0 + f_cf) at Omega = 1
+        fixed = system.fixed
+        self.fixed_gyroscopic = (G @ basis)[fixed]
+        self.fixed_softening = (K @ basis)[fixed]
+        self.fixed_load = (K @ offset + f)[fixed]
+
+    def matrices(self, omega: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``V^T G V``, ``V^T K_Omega V`` and ``V^T (K_Omega u_0 + f_cf)`` at ``omega``."""
+        return omega * self.gyroscopic, omega**2 * self.softening, omega**2 * self.load
+
+
+class _ReducedCavity(NamedTuple):
+    mass: FloatArray
+    stiffness: FloatArray
+    coupling: FloatArray  # V_a^T S V_s
+    fixed_coupling: FloatArray  # (S^T V_a)[fixed]
+    rim_force: FloatArray | None  # R V_a
+    density: float
+    cavity: Any
+
+
+class ReducedSystem(SteadyStates):
+    """The reduced equations of a :class:`~tiremodels.fetire.system.TireSystem`.
+
+    It offers what the FE tire's rigs use of the full system (``solve_state``,
+    ``press_to_load``, ``free_rolling``, ``road_run``, ``structural_tangent``, the contact
+    nodes), on the reduced coordinates ``q``; states carry the reconstructed displacement.
+
+    Parameters
+    ----------
+    full : TireSystem
+        The full system of the same mesh and options (its parameters may differ from the
+        training ones: the basis and the sampled elements are kept, the operators re-projected).
+    reduction : Reduction
+        Basis, offset and sampled elements.
+    """
+
+    def __init__(self, full: TireSystem, reduction: Reduction) -> None:
+        if reduction.structure_basis.shape[0] != full.n_structure:
+            raise ValueError(
+                f"the reduction has {reduction.structure_basis.shape[0]} structural dofs, the "
+                f"model's mesh {full.n_structure}: it was trained on another mesh or rim"
+            )
+        if full.options.cavity and reduction.cavity_size == 0:
+            raise ValueError("the model has a cavity but the reduction has no cavity basis")
+        self.full = full
+        self.reduction = reduction
+        self.options = full.options
+        self.values = full.values
+        self.section = full.section
+        self.mesh = full.mesh
+        self.tire_mesh = full.tire_mesh
+        self.X = full.X
+        self.contact_nodes = full.contact_nodes
+        self.contact_tributary = full.contact_tributary
+        self.pressure = full.pressure
+        V = reduction.structure_basis
+        self.V = V
+        self.offset = reduction.offset
+        self.n_structure = reduction.structure_size
+        self.fixed: IntArray = np.zeros(0, dtype=np.int64)
+        self._mass_basis = full.mass @ V
+        self.mass: FloatArray = V.T @ self._mass_basis
+        self.forces = ProjectedForces(full.assembler, V, reduction.sampled, reduction.offset)
+        self.ale = _ReducedAle(full, V, self.offset)
+        self._build_contact_window()
+        self._free: dict[tuple[float, float], LoadedState] = {}
+        self._inflated: FloatArray | None = None
+        self._damping: tuple[FloatArray, FloatArray] | None = None
+
+    # ------------------------------------------------------------------ coordinates
+
+    def displacement(self, q: FloatArray) -> FloatArray:
+        """Full displacement ``u_0 + V q`` [m]."""
+        return self.offset + self.V @ q
+
+    def coordinates(self, u: FloatArray) -> FloatArray:
+        """Reduced coordinates of ``u``: the mass-orthogonal projection ``V^T M (u - u_0)``."""
+        return np.asarray(self._mass_basis.T @ (u - self.offset), dtype=np.float64)
+
+    # ------------------------------------------------------------------ contact window
+
+    def _build_contact_window(self) -> None:
+        """The window nodes with their surface neighbours as a compact node set."""
+        window = self.contact_nodes
+        segments = np.asarray(self.mesh.blocks["tread_surface"], dtype=np.int64)
+        touching = segments[np.isin(segments, window).any(axis=1)]
+        nodes = np.unique(np.concatenate([window, touching.ravel()]))
+        local = {int(node): i for i, node in enumerate(nodes)}
+        self._window_local = np.array([local[int(n)] for n in window], dtype=np.int64)
+        self._segments_local = np.vectorize(local.__getitem__)(touching).astype(np.int64)
+        dofs = np.stack([2 * nodes, 2 * nodes + 1], axis=1).ravel()
+        self._compact_X = self.X[nodes]
+        self._compact_V = self.V[dofs]
+        self._compact_offset = self.offset[dofs]
+        self._x_rows = 2 * self._window_local  # x rows of the window nodes in the compact dofs
+        convective = self.full._convective  # (D u)_x at the window nodes: d u_x / d phi
+        rows = 2 * window
+        self._convective_basis = np.zeros((dofs.size, self.n_structure))
+        self._convective_basis[self._x_rows] = (convective @ self.V)[rows]
+        self._convective_offset = (convective @ self.offset)[rows]
+        self._window_z = self.X[window, 1]
+        self._window_Vx = self.V[rows]
+        self._window_Vz = self.V[rows + 1]
+        self._window_X = self.X[window]
+        self._window_offset = self.offset.reshape(-1, 2)[window]
+        self._window_convective = (convective @ self.V)[rows]
+
+    def road_contact(
+        self,
+        road: Road,
+        deflection: float,
+        *,
+        speed: float = 0.0,
+        start: float = 0.0,
+        reference_height: float = 0.0,
+        averaging: float | None = None,
+    ) -> RoadContact:
+        """The full model's road contact on the compact window node set (reduced radius)."""
+        contact = self.full.road_contact(
+            road,
+            deflection,
+            speed=speed,
+            start=start,
+            reference_height=reference_height,
+            averaging=averaging,
+            inflated_radius=self.inflated_radius(),
+        )
+        return dataclasses.replace(contact, nodes=self._window_local, segments=self._segments_local)
+
+    def contact_forces(
+        self,
+        contact: RoadContact,
+        q: FloatArray,
+        rate: FloatArray,
+        omega: float,
+        time: float,
+    ) -> tuple[ContactState, FloatArray, FloatArray, FloatArray | None]:
+        """Contact state and the reduced force, tangent and velocity tangent (``q``, ``q'``)."""
+        u_c = self._compact_offset + self._compact_V @ q
+        velocity = np.zeros(u_c.size)
+        velocity[self._x_rows] = (
+            self._window_Vx @ rate
+            + omega * self._window_z
+            + omega * (self._convective_basis[self._x_rows] @ q + self._convective_offset)
+        )
+        state = contact.forces(u_c, self._compact_X, time, velocity=velocity)
+        Vc = self._compact_V
+        force = Vc.T @ state.residual
+        tangent = Vc.T @ np.asarray(state.tangent @ Vc)
+        velocity_tangent: FloatArray | None = None
+        if state.velocity_tangent is not None:
+            velocity_tangent = Vc.T @ np.asarray(state.velocity_tangent @ Vc)
+            if omega != 0.0:  # convective slip rate Omega dR/dv D
+                tangent = tangent + omega * (
+                    Vc.T @ np.asarray(state.velocity_tangent @ self._convective_basis)
+                )
+        return state, force, tangent, velocity_tangent
+
+    def vertical_contact(
+        self,
+        contact: RoadContact,
+        stiffness: FloatArray,
+        q: FloatArray,
+        rate: FloatArray,
+        omega: float,
+        time: float,
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray]:
+        """Reduced vertical-gap contact without sparse matrices (the road-run hot path).
+
+        Projects the per-node terms of :meth:`~tiremodels.fe.contact.RoadContact.vertical_terms`
+        with the basis rows of the window nodes: the same force and tangents as
+        :meth:`contact_forces`. Returns the force, tangent, velocity tangent and the normal
+        forces [N].
+        """
+        Vx, Vz = self._window_Vx, self._window_Vz
+        current = self._window_X + self._window_offset + np.stack([Vx @ q, Vz @ q], axis=1)
+        velocity: FloatArray | None = None
+        if contact.friction > 0.0:
+            velocity = np.zeros_like(current)
+            velocity[:, 0] = (
+                Vx @ rate
+                + omega * self._window_z
+                + omega * (self._window_convective @ q + self._convective_offset)
+            )
+        terms = contact.vertical_terms(current, time, stiffness, velocity)
+        force = Vx.T @ terms.r_x + Vz.T @ terms.r_z
+        cross = terms.k_xz[:, None] * Vz
+        tangent = Vx.T @ (terms.k_xx[:, None] * Vx + cross) + Vz.T @ (
+            terms.k_zx[:, None] * Vx + terms.k_zz[:, None] * Vz
+        )
+        velocity_tangent: FloatArray | None = None
+        if terms.slip_damping is not None:
+            damped = terms.slip_damping[:, None] * Vx
+            velocity_tangent = Vx.T @ damped
+            if omega != 0.0:  # convective slip rate Omega dR/dv D
+                tangent = tangent + omega * (
+                    (terms.slip_damping[:, None] * Vx).T @ self._window_convective
+                )
+        return force, tangent, velocity_tangent, terms.normal
+
+    # ------------------------------------------------------------------ inflation, damping
+
+    def inflated(self) -> FloatArray:
+        """Reduced coordinates of the inflated, unloaded tire at rest (cached)."""
+        if self._inflated is None:
+
+            def system(q: FloatArray, factor: float) -> tuple[FloatArray, FloatArray]:
+                return self.forces(q, assembler=self.full.with_pressure(factor))
+
+            start = self.coordinates(np.zeros(self.full.n_structure))
+            self._inflated = load_stepping(system, start, steps=2, tolerance=self.options.tolerance)
+        return self._inflated
+
+    def inflated_radius(self) -> float:
+        """Radius of the inflated tread surface at the bottom [m]."""
+        u = self.displacement(self.inflated())
+        nodes = self.contact_nodes
+        bottom = nodes[np.argmin(self.X[nodes, 1])]
+        return float(-(self.X[bottom, 1] + u[2 * bottom + 1]))
+
+    def damping(self) -> tuple[FloatArray, FloatArray]:
+        """Reduced Rayleigh damping ``V^T (alpha M + beta K) V`` and its rows on the rim dofs.
+
+        ``K`` is the tangent at the (reduced) inflated state: hyper-reduced for the projected
+        matrix, and from the elements touching the rim for the rim rows (the axle reaction).
+        """
+        if self._damping is None:
+            q = self.inflated()
+            _, stiffness = self.forces(q)
+            zeta = self.values["damping_ratio"]
+            w1, w2 = (2.0 * math.pi * f for f in RAYLEIGH_FREQUENCIES)
+            alpha = 2.0 * zeta * w1 * w2 / (w1 + w2)
+            beta = 2.0 * zeta / (w1 + w2)
+            self.rayleigh = (alpha, beta)
+            full = self.full
+            touching = full.assembler.assemble(
+                self.displacement(q), elements=full._touching, tangent=True
+            ).tangent
+            assert touching is not None
+            fixed_rows = alpha * self._mass_basis[full.fixed] + beta * np.asarray(
+                touching[full.fixed] @ self.V
+            )
+            self._damping = (alpha * self.mass + beta * stiffness, fixed_rows)
+        return self._damping
+
+    def damping_ratio_at(self, frequency: float) -> float:
+        """Rayleigh damping ratio at a frequency [Hz] (-)."""
+        self.damping()
+        alpha, beta = self.rayleigh
+        w = 2.0 * math.pi * max(frequency, 1e-9)
+        return 0.5 * (alpha / w + beta * w)
+
+    def cavity(self, q: FloatArray) -> _ReducedCavity:
+        """The cavity on the shape of ``q``, projected on ``V_a`` (with its coupling)."""
+        coupled = self.full.cavity(self.displacement(q))
+        cavity = coupled.cavity
+        Va = self.reduction.cavity_basis
+        S = coupled.coupling
+        return _ReducedCavity(
+            mass=Va.T @ (cavity.mass @ Va),
+            stiffness=Va.T @ (cavity.stiffness @ Va),
+            coupling=Va.T @ np.asarray(S @ self.V),
+            fixed_coupling=np.asarray(S.T @ Va)[self.full.fixed],
+            rim_force=None if coupled.rim_force is None else coupled.rim_force @ Va,
+            density=cavity.air.density,
+            cavity=cavity,
+        )
+
+    # ------------------------------------------------------------------ steady states
+
+    def _steady_system(
+        self, omega: float, contact: RoadContact | None
+    ) -> Callable[[FloatArray], tuple[FloatArray, FloatArray]]:
+        _, softening, load = self.ale.matrices(omega)
+        zero = np.zeros(self.n_structure)
+
+        def system(q: FloatArray) -> tuple[FloatArray, FloatArray]:
+            residual, tangent = self.forces(q)
+            residual = residual - softening @ q - load
+            tangent = tangent - softening
+            if contact is not None:
+                _, force, contact_tangent, _ = self.contact_forces(contact, q, zero, omega, 0.0)
+                residual = residual + force
+                tangent = tangent + contact_tangent
+            return residual, tangent
+
+        return system
+
+    def solve_state(
+        self,
+        road: Road,
+        deflection: float,
+        *,
+        omega: float = 0.0,
+        speed: float = 0.0,
+        start: float = 0.0,
+        reference_height: float = 0.0,
+        guess: LoadedState | None = None,
+    ) -> LoadedState:
+        """Static or steady-rolling reduced state (as :meth:`TireSystem.solve_state`)."""
+        final = self.road_contact(
+            road, deflection, speed=speed, start=start, reference_height=reference_height
+        )
+        start_q = self.inflated() if guess is None else self._q(guess)
+        start_deflection = 0.0 if guess is None else guess.deflection
+        start_omega = 0.0 if guess is None else guess.omega
+
+        def ramp(q: FloatArray, factor: float) -> tuple[FloatArray, FloatArray]:
+            contact = dataclasses.replace(
+                final,
+                road_offset=final.road_offset - (1.0 - factor) * (deflection - start_deflection),
+            )
+            spin = start_omega + factor * (omega - start_omega)
+            return self._steady_system(spin, contact)(q)
+
+        q = load_stepping(
+            ramp, start_q, steps=3 if guess is None else 1, tolerance=self.options.tolerance
+        )
+        return self._loaded_state(final, q, deflection, omega, speed)
+
+    def solve_on_road(
+        self,
+        road: Road,
+        deflection: float,
+        guess: LoadedState,
+        *,
+        omega: float,
+        speed: float,
+        start: float,
+        reference_height: float,
+        averaging: float | None = None,
+    ) -> LoadedState:
+        """The steady state over a rough road by a homotopy (as the full model's)."""
+        final = self.road_contact(
+            road,
+            deflection,
+            speed=speed,
+            start=start,
+            reference_height=reference_height,
+            averaging=averaging,
+        )
+
+        def ramp(q: FloatArray, factor: float) -> tuple[FloatArray, FloatArray]:
+            scaled = _ScaledRoad(final.road, reference_height, factor)
+            return self._steady_system(omega, dataclasses.replace(final, road=scaled))(q)
+
+        q = load_stepping(ramp, self._q(guess), steps=2, tolerance=self.options.tolerance)
+        return self._loaded_state(final, q, deflection, omega, speed)
+
+    def _q(self, state: LoadedState) -> FloatArray:
+        if isinstance(state, ReducedState) and state.q is not None:
+            return state.q
+        return self.coordinates(state.u)
+
+    def _loaded_state(
+        self, contact: RoadContact, q: FloatArray, deflection: float, omega: float, speed: float
+    ) -> ReducedState:
+        zero = np.zeros(self.n_structure)
+        state, _, _, _ = self.contact_forces(contact, q, zero, omega, 0.0)
+        fx, fz, _ = self._reaction(q, zero, zero, omega)
+        return ReducedState(
+            self.displacement(q), deflection, omega, speed, state, (fx, fz), contact, q=q
+        )
+
+    def time_step(self, sample_rate: float) -> float:
+        """As :meth:`TireSystem.time_step`."""
+        return self.full.time_step(sample_rate)
+
+    # ------------------------------------------------------------------ axle reaction
+
+    def _reaction(
+        self,
+        q: FloatArray,
+        rate: FloatArray,
+        acceleration: FloatArray,
+        omega: float,
+        pressure: FloatArray | None = None,
+        cavity: _ReducedCavity | None = None,
+        linear: tuple[FloatArray, FloatArray, sp.csr_matrix] | None = None,
+    ) -> tuple[float, float, float]:
+        """Axle force ``(Fx, Fz, My)`` from the rim reaction, as the full model's ``_reaction``.
+
+        ``linear = (u_lin, r_rows, K_rows)``: for the linearised structure the internal force on
+        the rim rows is ``r_rows + K_rows (u - u_lin)`` (the touching elements at ``u_lin``).
+        """
+        full = self.full
+        fixed = full.fixed
+        u = self.displacement(q)
+        if linear is None:
+            internal = full.assembler.assemble(u, elements=full._touching, tangent=False).residual[
+                fixed
+            ]
+        else:
+            u_lin, r_rows, K_rows = linear
+            internal = r_rows + K_rows @ (u - u_lin)
+        _, fixed_damping = self.damping()
+        ale = self.ale
+        rows = (
+            internal
+            + self._mass_basis[fixed] @ acceleration
+            + fixed_damping @ rate
+            + omega * (ale.fixed_gyroscopic @ rate)
+            - omega**2 * (ale.fixed_softening @ q + ale.fixed_load)
+        )
+        air = np.zeros(2)
+        if pressure is not None and cavity is not None:
+            rows = rows - cavity.fixed_coupling @ pressure
+            if cavity.rim_force is not None:
+                air = cavity.rim_force @ pressure
+        reaction = rows.reshape(-1, 2)
+        position = self.X[full.fixed_nodes] + u.reshape(-1, 2)[full.fixed_nodes]
+        fx = -float(reaction[:, 0].sum()) + float(air[0])
+        fz = -float(reaction[:, 1].sum()) + float(air[1])
+        my = -float(np.sum(position[:, 1] * reaction[:, 0] - position[:, 0] * reaction[:, 1]))
+        return fx, fz, my
+
+    # ------------------------------------------------------------------ road run
+
+    def road_run(
+        self,
+        road: Road,
+        speed: float,
+        load: float,
+        duration: float,
+        sample_rate: float,
+        start: float = 0.0,
+    ) -> RoadRunOutput:
+        """The reduced road run (as :meth:`TireSystem.road_run`, same schedule and integrator)."""
+        schedule = self.full.run_schedule(road, speed, duration, sample_rate, start)
+        h, lead_steps = schedule.step, schedule.lead_steps
+        free = self.free_rolling(load, speed)
+        omega = free.omega
+        q_free = self._q(free)
+        contact = self.road_contact(
+            schedule.road,
+            free.deflection,
+            speed=speed,
+            start=schedule.first,
+            reference_height=schedule.level,
+            averaging=run_averaging(speed, h),
+        )
+        k = self.n_structure
+        gyroscopic, softening, ale_load = self.ale.matrices(omega)
+        damping, _ = self.damping()
+        linearised = self.options.structure == "linearised"
+        linear: tuple[FloatArray, FloatArray, sp.csr_matrix] | None = None
+        if linearised:
+            r_lin, K_lin = self.forces(q_free)
+            u_lin = self.displacement(q_free)
+            rim = self.full.assembler.assemble(u_lin, elements=self.full._touching)
+            assert rim.tangent is not None
+            fixed = self.full.fixed
+            linear = (u_lin, rim.residual[fixed], sp.csr_matrix(rim.tangent[fixed]))
+
+        def structure(q: FloatArray) -> tuple[FloatArray, FloatArray]:
+            if linearised:
+                return r_lin + K_lin @ (q - q_free), K_lin
+            return self.forces(q)
+
+        cavity: _ReducedCavity | None = None
+        if self.options.cavity:
+            cavity = self.cavity(q_free)
+            rho = cavity.density
+            G_a, K_ga = cavity.cavity.convection(-omega)  # the air swirls with the tire
+            Va = self.reduction.cavity_basis
+            k_a = Va.shape[1]
+            acoustic = (cavity.stiffness + Va.T @ (K_ga @ Va)) / rho
+            S = cavity.coupling
+            mass = np.block([[self.mass, np.zeros((k, k_a))], [S, cavity.mass / rho]])
+            viscous = np.block(
+                [
+                    [damping + gyroscopic, np.zeros((k, k_a))],
+                    [np.zeros((k_a, k)), Va.T @ (G_a @ Va) / rho],
+                ]
+            )
+        else:
+            k_a = 0
+            S = np.zeros((0, k))
+            acoustic = np.zeros((0, 0))
+            mass = self.mass
+            viscous = damping + gyroscopic
+        size = k + k_a
+
+        def internal(z: FloatArray) -> tuple[FloatArray, FloatArray]:
+            q = z[:k]
+            residual, tangent = structure(q)
+            top = residual - softening @ q - ale_load
+            matrix = np.zeros((size, size))
+            matrix[:k, :k] = tangent - softening
+            if k_a == 0:
+                return top, matrix
+            p = z[k:]
+            matrix[:k, k:] = -S.T
+            matrix[k:, k:] = acoustic
+            return np.concatenate([top - S.T @ p, acoustic @ p]), matrix
+
+        vertical = contact.gap == "vertical"
+        node_stiffness = contact.node_stiffness(self._compact_X)
+
+        def contact_terms(
+            q: FloatArray, rate: FloatArray, time: float
+        ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+            if vertical:
+                force, tangent, velocity_tangent, _ = self.vertical_contact(
+                    contact, node_stiffness, q, rate, omega, time
+                )
+            else:
+                _, force, tangent, velocity_tangent = self.contact_forces(
+                    contact, q, rate, omega, time
+                )
+            return force, tangent, velocity_tangent
+
+        def contact_force(
+            z: FloatArray, rate: FloatArray, time: float
+        ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+            force, tangent, velocity_tangent = contact_terms(z[:k], rate[:k], time)
+            if k_a == 0:
+                return force, tangent, velocity_tangent
+            padded = np.zeros((size, size))
+            padded[:k, :k] = tangent
+            padded_velocity = None
+            if velocity_tangent is not None:
+                padded_velocity = np.zeros((size, size))
+                padded_velocity[:k, :k] = velocity_tangent
+            return np.concatenate([force, np.zeros(k_a)]), padded, padded_velocity
+
+        times, samples = schedule.times, schedule.samples
+        out = {key: np.zeros(samples.size) for key in ("Fx", "Fz", "My", "normal")}
+        zero = np.zeros(k)
+
+        def record(
+            index: int, time: float, z: FloatArray, rate: FloatArray, acc: FloatArray
+        ) -> None:
+            if index < lead_steps or (index - lead_steps) % self.options.substeps:
+                return
+            sample = (index - lead_steps) // self.options.substeps
+            q = z[:k]
+            fx, fz, my = self._reaction(
+                q, rate[:k], acc[:k], omega, z[k:] if k_a else None, cavity, linear
+            )
+            out["Fx"][sample], out["Fz"][sample], out["My"][sample] = fx, fz, my
+            if vertical:
+                normal = self.vertical_contact(contact, node_stiffness, q, zero, 0.0, time)[3]
+            else:
+                normal = self.contact_forces(contact, q, zero, 0.0, time)[0].normal_forces
+            out["normal"][sample] = float(normal.sum())
+
+        history = integrate(
+            mass,
+            viscous,
+            internal,
+            lambda _t: np.zeros(size),
+            np.concatenate([q_free, np.zeros(k_a)]),
+            np.zeros(size),
+            times,
+            scheme=GeneralizedAlpha(self.options.spectral_radius),
+            tolerance=self.options.tolerance,
+            progress=self.options.progress,
+            state_force=contact_force,
+            max_cutbacks=5,
+            callback=record,
+            store=False,
+        )
+        t_out = times[samples] - times[lead_steps]
+        return RoadRunOutput(
+            t=t_out,
+            x=start + speed * t_out,
+            Fx=out["Fx"],
+            Fz=out["Fz"],
+            My=out["My"],
+            contact_normal_force=out["normal"],
+            iterations=np.asarray(history.iterations[samples], dtype=np.int64),
+            state=free,
+        )
+
+    # ------------------------------------------------------------------ modes
+
+    def structural_tangent(self, state: LoadedState | None) -> FloatArray:
+        """Reduced tangent at a state [N/m]: structure, ``-K_Omega`` and the contact."""
+        if state is None:
+            return self.forces(self.inflated())[1]
+        q = self._q(state)
+        _, tangent = self.forces(q)
+        _, softening, _ = self.ale.matrices(state.omega)
+        contact = np.zeros_like(tangent)
+        if state.road_contact is not None:
+            zero = np.zeros(self.n_structure)
+            _, _, contact, _ = self.contact_forces(state.road_contact, q, zero, state.omega, 0.0)
+        result: FloatArray = tangent - softening + contact
+        return result
+
+    def mode_shapes(self, shapes: NDArray[Any]) -> NDArray[Any]:
+        """Reduced mode shapes as full displacements (``V phi``)."""
+        return cast(NDArray[Any], self.V @ shapes)
