@@ -31,6 +31,7 @@ import math
 import tempfile
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -38,7 +39,7 @@ from tiremodels.data import tire_file
 from tiremodels.fetire import FETire
 from tiremodels.mor import ReducedFETire, ReductionSettings, SnapshotPlan, train_reduction
 from tiremodels.mor.reduced import Reduction
-from tiremodels.rigs import Modal, RoadRun, StaticLoad
+from tiremodels.rigs import Modal, ModalResult, RoadRun, RoadRunResult, StaticLoad, StaticLoadResult
 from tiremodels.road import parse_road_spec
 from tiremodels.signals import band_levels, correlation, power_spectral_density
 
@@ -118,7 +119,7 @@ def main() -> None:
         model.system.free_rolling(LOAD, SPEED)
         setups[name] = time.perf_counter() - clock
         clock = time.perf_counter()
-        series[name] = model.run(rig).timeseries
+        series[name] = cast(RoadRunResult, model.run(rig)).timeseries
         runs[name] = time.perf_counter() - clock
         print(f"{name}: set-up {setups[name]:.2f} s, run {runs[name]:.2f} s")
     speedup = runs["full"] / runs["reduced"]
@@ -135,7 +136,7 @@ def main() -> None:
           f"correlation Fz {corr['Fz']:.4f}, Fx {corr['Fx']:.4f}")  # fmt: skip
 
     static = {
-        name: model.run(StaticLoad(loads=(LOAD,))).curve.iloc[0]
+        name: cast(StaticLoadResult, model.run(StaticLoad(loads=(LOAD,)))).curve.iloc[0]
         for name, model in (("full", full), ("reduced", reduced))
     }
     deflection_error = static["reduced"]["deflection"] / static["full"]["deflection"] - 1.0
@@ -143,7 +144,7 @@ def main() -> None:
         static["reduced"]["radial_stiffness"] / static["full"]["radial_stiffness"] - 1.0
     )
     modes = {
-        name: model.run(Modal(max_frequency=300.0)).modes
+        name: cast(ModalResult, model.run(Modal(max_frequency=300.0))).modes
         for name, model in (("full", full), ("reduced", reduced))
     }
     count = min(len(modes["full"]), len(modes["reduced"]))
