@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Literal, NamedTuple, cast
@@ -285,6 +286,73 @@ class RunSchedule(NamedTuple):
     level: float
     first: float
     road: LeadInRoad
+    substeps: int
+
+    def integrate(
+        self,
+        mass: Any,
+        damping: Any,
+        internal: Callable[[FloatArray], tuple[FloatArray, Any]],
+        state_force: Callable[[FloatArray, FloatArray, float], tuple[FloatArray, Any, Any]],
+        start: FloatArray,
+        sample: Callable[[float, FloatArray, FloatArray, FloatArray], tuple[float, ...]],
+        options: FETireOptions,
+        fixed: IntArray | None = None,
+    ) -> tuple[FloatArray, IntArray]:
+        """Integrate a road run from rest at ``start`` and sample it at the output times.
+
+        ``sample(time, z, rate, acceleration)`` returns the outputs of one sample
+        ``(Fx, Fz, My, normal force)``; the result is those outputs, shape (n_samples, 4), and
+        the Newton iterations of every sample. The full and the reduced model share it.
+        """
+        values = np.zeros((self.samples.size, 4))
+
+        def record(
+            index: int, time: float, z: FloatArray, rate: FloatArray, acc: FloatArray
+        ) -> None:
+            offset = index - self.lead_steps
+            if offset >= 0 and offset % self.substeps == 0:
+                values[offset // self.substeps] = sample(time, z, rate, acc)
+
+        history = integrate(
+            mass,
+            damping,
+            internal,
+            lambda _t: np.zeros(start.size),
+            start,
+            np.zeros(start.size),
+            self.times,
+            scheme=GeneralizedAlpha(options.spectral_radius),
+            fixed=fixed,
+            tolerance=options.tolerance,
+            progress=options.progress,
+            state_force=state_force,
+            max_cutbacks=5,
+            callback=record,
+            store=False,
+        )
+        return values, np.asarray(history.iterations[self.samples], dtype=np.int64)
+
+    def output(
+        self,
+        start: float,
+        speed: float,
+        values: FloatArray,
+        iterations: IntArray,
+        state: LoadedState,
+    ) -> RoadRunOutput:
+        """The :class:`RoadRunOutput` of sampled ``values`` (from :meth:`integrate`)."""
+        t_out = self.times[self.samples] - self.times[self.lead_steps]
+        return RoadRunOutput(
+            t=t_out,
+            x=start + speed * t_out,
+            Fx=values[:, 0],
+            Fz=values[:, 1],
+            My=values[:, 2],
+            contact_normal_force=values[:, 3],
+            iterations=iterations,
+            state=state,
+        )  # fmt: skip
 
 
 def _boundary_force(cavity: Cavity, boundary: str, width: float) -> FloatArray:
@@ -348,7 +416,7 @@ class _Structure:
         return self.r0 + self.K0 @ (u - self.u0), self.K0
 
 
-class SteadyStates:
+class SteadyStates(ABC):
     """Pressing to a load and the free-rolling spin, for any system with ``solve_state``.
 
     Shared by the full :class:`TireSystem` and the reduced model
@@ -358,6 +426,7 @@ class SteadyStates:
 
     _free: dict[tuple[float, float], LoadedState]
 
+    @abstractmethod
     def solve_state(
         self,
         road: Road,
@@ -370,11 +439,10 @@ class SteadyStates:
         guess: LoadedState | None = None,
     ) -> LoadedState:
         """Static or steady-rolling state at a deflection (see :meth:`TireSystem.solve_state`)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def inflated_radius(self) -> float:
         """Radius of the inflated tread surface at the bottom [m]."""
-        raise NotImplementedError
 
     def press_to_load(
         self,
@@ -1098,7 +1166,7 @@ class TireSystem(SteadyStates):
         )
         times: FloatArray = h * np.arange(steps + lead_steps + 1, dtype=np.float64)  # since lead-in
         samples = np.arange(lead_steps, steps + lead_steps + 1, substeps)
-        return RunSchedule(h, lead_steps, times, samples, level, first, blended)
+        return RunSchedule(h, lead_steps, times, samples, level, first, blended, substeps)
 
     def road_run(
         self,
@@ -1119,7 +1187,7 @@ class TireSystem(SteadyStates):
         of motion are integrated with ``substeps`` generalized-alpha steps per output sample.
         """
         schedule = self.run_schedule(road, speed, duration, sample_rate, start)
-        h, lead_steps = schedule.step, schedule.lead_steps
+        h = schedule.step
         free = self.free_rolling(load, speed)
         omega = free.omega
         contact = self.road_contact(
@@ -1188,52 +1256,27 @@ class TireSystem(SteadyStates):
                 None if velocity_tangent is None else _padded(velocity_tangent, size),
             )
 
-        times, samples = schedule.times, schedule.samples
-        n_out = samples.size
-        out = {key: np.zeros(n_out) for key in ("Fx", "Fz", "My", "normal")}
-
-        def record(
-            index: int, time: float, z: FloatArray, rate: FloatArray, acc: FloatArray
-        ) -> None:
-            if index < lead_steps or (index - lead_steps) % self.options.substeps:
-                return
-            k = (index - lead_steps) // self.options.substeps
+        def sample(
+            time: float, z: FloatArray, rate: FloatArray, acc: FloatArray
+        ) -> tuple[float, ...]:
             u = z[:n_s]
             fx, fz, my = self._reaction(
                 u, rate[:n_s], acc[:n_s], omega, structure, z[n_s:] if n_a else None, coupled
             )
-            out["Fx"][k], out["Fz"][k], out["My"][k] = fx, fz, my
-            out["normal"][k] = float(contact.forces(u, self.X, time).normal_forces.sum())
+            normal = float(contact.forces(u, self.X, time).normal_forces.sum())
+            return fx, fz, my, normal
 
-        z0 = np.concatenate([state.u, np.zeros(n_a)])
-        history = integrate(
+        values, iterations = schedule.integrate(
             mass,
             damping,
             internal,
-            lambda _t: np.zeros(size),
-            z0,
-            np.zeros(size),
-            times,
-            scheme=GeneralizedAlpha(self.options.spectral_radius),
+            contact_force,
+            np.concatenate([state.u, np.zeros(n_a)]),
+            sample,
+            self.options,
             fixed=self.fixed,
-            tolerance=self.options.tolerance,
-            progress=self.options.progress,
-            state_force=contact_force,
-            max_cutbacks=5,
-            callback=record,
-            store=False,
         )
-        t_out = times[samples] - times[lead_steps]
-        return RoadRunOutput(
-            t=t_out,
-            x=start + speed * t_out,
-            Fx=out["Fx"],
-            Fz=out["Fz"],
-            My=out["My"],
-            contact_normal_force=out["normal"],
-            iterations=np.asarray(history.iterations[samples], dtype=np.int64),
-            state=state,
-        )
+        return schedule.output(start, speed, values, iterations, state)
 
     # ------------------------------------------------------------------ modes
 

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from tiremodels.fe.assembly import Assembler
 from tiremodels.fe.contact import ContactState, RoadContact
-from tiremodels.fe.solvers import GeneralizedAlpha, integrate, load_stepping
+from tiremodels.fe.solvers import load_stepping
 from tiremodels.fetire.system import (
     RAYLEIGH_FREQUENCIES,
     LoadedState,
@@ -401,15 +401,15 @@ class ReducedSystem(SteadyStates):
         self._x_rows = 2 * self._window_local  # x rows of the window nodes in the compact dofs
         convective = self.full._convective  # (D u)_x at the window nodes: d u_x / d phi
         rows = 2 * window
+        self._window_convective = (convective @ self.V)[rows]  # (D V)_x of the window nodes
         self._convective_basis = np.zeros((dofs.size, self.n_structure))
-        self._convective_basis[self._x_rows] = (convective @ self.V)[rows]
+        self._convective_basis[self._x_rows] = self._window_convective
         self._convective_offset = (convective @ self.offset)[rows]
         self._window_z = self.X[window, 1]
         self._window_Vx = self.V[rows]
         self._window_Vz = self.V[rows + 1]
         self._window_X = self.X[window]
         self._window_offset = self.offset.reshape(-1, 2)[window]
-        self._window_convective = (convective @ self.V)[rows]
 
     def road_contact(
         self,
@@ -447,7 +447,7 @@ class ReducedSystem(SteadyStates):
         velocity[self._x_rows] = (
             self._window_Vx @ rate
             + omega * self._window_z
-            + omega * (self._convective_basis[self._x_rows] @ q + self._convective_offset)
+            + omega * (self._window_convective @ q + self._convective_offset)
         )
         state = contact.forces(u_c, self._compact_X, time, velocity=velocity)
         Vc = self._compact_V
@@ -733,7 +733,7 @@ class ReducedSystem(SteadyStates):
     ) -> RoadRunOutput:
         """The reduced road run (as :meth:`TireSystem.road_run`, same schedule and integrator)."""
         schedule = self.full.run_schedule(road, speed, duration, sample_rate, start)
-        h, lead_steps = schedule.step, schedule.lead_steps
+        h = schedule.step
         free = self.free_rolling(load, speed)
         omega = free.omega
         q_free = self._q(free)
@@ -830,54 +830,31 @@ class ReducedSystem(SteadyStates):
                 padded_velocity[:k, :k] = velocity_tangent
             return np.concatenate([force, np.zeros(k_a)]), padded, padded_velocity
 
-        times, samples = schedule.times, schedule.samples
-        out = {key: np.zeros(samples.size) for key in ("Fx", "Fz", "My", "normal")}
         zero = np.zeros(k)
 
-        def record(
-            index: int, time: float, z: FloatArray, rate: FloatArray, acc: FloatArray
-        ) -> None:
-            if index < lead_steps or (index - lead_steps) % self.options.substeps:
-                return
-            sample = (index - lead_steps) // self.options.substeps
+        def sample(
+            time: float, z: FloatArray, rate: FloatArray, acc: FloatArray
+        ) -> tuple[float, ...]:
             q = z[:k]
             fx, fz, my = self._reaction(
                 q, rate[:k], acc[:k], omega, z[k:] if k_a else None, cavity, linear
             )
-            out["Fx"][sample], out["Fz"][sample], out["My"][sample] = fx, fz, my
             if vertical:
                 normal = self.vertical_contact(contact, node_stiffness, q, zero, 0.0, time)[3]
             else:
                 normal = self.contact_forces(contact, q, zero, 0.0, time)[0].normal_forces
-            out["normal"][sample] = float(normal.sum())
+            return fx, fz, my, float(normal.sum())
 
-        history = integrate(
+        values, iterations = schedule.integrate(
             mass,
             viscous,
             internal,
-            lambda _t: np.zeros(size),
+            contact_force,
             np.concatenate([q_free, np.zeros(k_a)]),
-            np.zeros(size),
-            times,
-            scheme=GeneralizedAlpha(self.options.spectral_radius),
-            tolerance=self.options.tolerance,
-            progress=self.options.progress,
-            state_force=contact_force,
-            max_cutbacks=5,
-            callback=record,
-            store=False,
+            sample,
+            self.options,
         )
-        t_out = times[samples] - times[lead_steps]
-        return RoadRunOutput(
-            t=t_out,
-            x=start + speed * t_out,
-            Fx=out["Fx"],
-            Fz=out["Fz"],
-            My=out["My"],
-            contact_normal_force=out["normal"],
-            iterations=np.asarray(history.iterations[samples], dtype=np.int64),
-            state=free,
-        )
+        return schedule.output(start, speed, values, iterations, free)
 
     # ------------------------------------------------------------------ modes
 
