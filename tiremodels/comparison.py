@@ -48,6 +48,8 @@ from matplotlib.figure import Figure
 from tiremodels.data import resolve_tire
 from tiremodels.doe.runner import ExecutorKind, RunStore, Task, run_tasks
 from tiremodels.model import TireModel, registered_models
+from tiremodels.mor.snapshots import SnapshotPlan
+from tiremodels.mor.training import TrainingSpec, ensure_reduction, parse_training
 from tiremodels.report import Report
 from tiremodels.rigs import ROAD_RUN_TABLE, RoadRun, RoadRunResult
 from tiremodels.road import Road, parse_road_spec
@@ -93,7 +95,7 @@ PEAK_COUNT = 3
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _UNITS = {column.name: column.unit for column in ROAD_RUN_TABLE}
 _SIGNALS = tuple(name for name in _UNITS if name not in ("t", "x"))
-_TOP_KEYS = ("study", "model", "rig", "roads", "cases", "response", "comparisons")
+_TOP_KEYS = ("study", "model", "reduction", "rig", "roads", "cases", "response", "comparisons")
 _STUDY_KEYS = ("kind", "name", "title", "description", "fidelity", "tire")
 _RIG_KEYS = ("load", "speed_kph", "duration", "settle", "sample_rate", "axle", "start")
 _CASE_RIG_KEYS = ("load", "speed_kph")
@@ -258,6 +260,23 @@ class ComparisonSpec:
     kind: Literal["comparison"] = "comparison"
     #: Optional roads left out because their file is missing: ``(name, reason)``.
     skipped_roads: tuple[tuple[str, str], ...] = ()
+    #: How a reduced model's reduction is trained (``[reduction]``; fidelity ``"fe-mem"``).
+    training: TrainingSpec | None = None
+
+    def training_plan(self) -> SnapshotPlan:
+        """The snapshot plan of :attr:`training`, by default over the first road's run."""
+        if self.training is None:
+            raise StudyError(f"{self.source}: the study has no [reduction] table")
+        road = self.roads[0]
+        duration = self.rig.duration if road.duration is None else road.duration
+        return self.training.plan(
+            road=road.spec,
+            speed_kph=self.rig.speed_kph,
+            load=self.rig.load,
+            start=self.rig.start if road.start is None else road.start,
+            distance=self.rig.speed_kph / 3.6 * (self.rig.settle + duration),
+            sample_rate=self.rig.sample_rate,
+        )
 
     @property
     def run_count(self) -> int:
@@ -752,9 +771,21 @@ def parse_comparison(data: Mapping[str, Any], file: Path) -> ComparisonSpec:
         raise _fail(source, "study.tire", str(error)) from error
     model_options = _table(data, "model", "model", source)
     _check_model_options(cls, fidelity, model_options, source)
+    training = parse_reduction_table(data, fidelity, model_options, source, file.parent)
     rig = _parse_rig(data, source)
     roads, skipped = _parse_roads(data, source, file.parent)
     cases = _parse_cases(data, source, cls, fidelity)
+    if fidelity == "fe-mem":
+        from tiremodels.mor.model import STRUCTURAL_OPTIONS
+
+        for index, case in enumerate(cases):
+            for key in set(case.options) & set(STRUCTURAL_OPTIONS):
+                raise _fail(
+                    source,
+                    f"cases[{index}].options.{key}",
+                    "changes the mesh the reduction is trained on; a reduced model keeps "
+                    f"{', '.join(STRUCTURAL_OPTIONS)} of its reduction (set them in [model])",
+                )
     response = _parse_response(data, source, rig)
     comparisons = _parse_comparisons(
         data, source, cases, roads, response, tuple(name for name, _ in skipped)
@@ -773,7 +804,57 @@ def parse_comparison(data: Mapping[str, Any], file: Path) -> ComparisonSpec:
         comparisons=comparisons,
         source=source,
         skipped_roads=skipped,
+        training=training,
     )
+
+
+def parse_reduction_table(
+    data: Mapping[str, Any],
+    fidelity: str,
+    model_options: dict[str, Any],
+    source: str,
+    folder: Path,
+) -> TrainingSpec | None:
+    """The ``[reduction]`` table of a study over the reduced FE tire, checked against ``[model]``.
+
+    A relative ``[model] reduction`` path is resolved from the study's folder (in place).
+
+    Raises
+    ------
+    StudyError
+        When ``"fe-mem"`` has neither a saved reduction nor a ``[reduction]`` table, when both
+        are given, or when another fidelity has a ``[reduction]`` table.
+    """
+    table = data.get("reduction")
+    if table is not None and not isinstance(table, dict):
+        raise _fail(source, "reduction", f"= {table!r} must be a table")
+    saved = model_options.get("reduction")
+    if fidelity != "fe-mem":
+        if table is not None:
+            raise _fail(source, "reduction", f"is for fidelity 'fe-mem', not {fidelity!r}")
+        return None
+    if saved is not None:
+        if table is not None:
+            raise _fail(
+                source, "reduction", "give [model] reduction = path or [reduction], not both"
+            )
+        path = Path(str(saved))
+        path = path if path.is_absolute() else folder / path
+        if not path.is_file():
+            raise _fail(source, "model.reduction", f"= {str(saved)!r}: no such file ({path})")
+        model_options["reduction"] = str(path.resolve())
+        return None
+    if table is None:
+        raise _fail(
+            source,
+            "reduction",
+            "fidelity 'fe-mem' needs [model] reduction = path of a reduction.npz, or a "
+            "[reduction] table to train one",
+        )
+    try:
+        return parse_training(table, source)
+    except ValueError as error:
+        raise StudyError(str(error)) from error
 
 
 def load_comparison(path: str | os.PathLike[str]) -> ComparisonSpec:
@@ -1664,8 +1745,18 @@ def run_comparison(
         parameter the model does not have (checked before any run).
     """
     spec = study if isinstance(study, ComparisonSpec) else load_comparison(study)
-    _preflight(spec)
     folder = Path(out)
+    if spec.training is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        path = ensure_reduction(
+            spec.tire, spec.model_options, spec.training_plan(), spec.training.settings(),
+            folder / "reduction", executor=executor, workers=workers, scheduler=scheduler,
+            progress=progress,
+        )  # fmt: skip
+        spec = dataclasses.replace(
+            spec, model_options={**spec.model_options, "reduction": str(path)}
+        )
+    _preflight(spec)
     folder.mkdir(parents=True, exist_ok=True)
     store = RunStore(folder)
     tasks = comparison_tasks(spec)

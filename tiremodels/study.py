@@ -15,6 +15,7 @@ DOE (:mod:`tiremodels.comparison`); :func:`load_study` and :func:`run_study` dis
 from __future__ import annotations
 
 import functools
+import json
 import logging
 import os
 import time
@@ -22,6 +23,7 @@ import tomllib
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from hashlib import sha256
 from importlib.resources import files
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -45,6 +47,7 @@ from tiremodels.doe.plots import main_effects_plot, sensitivity_heatmap
 from tiremodels.doe.responses import correlation_response, response_names, spectrum_responses
 from tiremodels.doe.runner import RunStore, Task, run_tasks
 from tiremodels.model import TireModel, registered_models
+from tiremodels.mor.training import TrainingSpec, ensure_reduction
 from tiremodels.report import Report
 from tiremodels.rigs import RoadRun, RoadRunResult
 from tiremodels.road import Road, parse_road_spec
@@ -124,6 +127,10 @@ class StudySpec:
     response_options: Mapping[str, Any]
     findings: tuple[PaperFinding, ...]
     source: str
+    #: ``from_tir`` options of the base model (``[model]``).
+    model_options: Mapping[str, Any] = field(default_factory=dict)
+    #: How the reduction of a reduced model is trained (``[reduction]``, fidelity ``fe-mem``).
+    training: TrainingSpec | None = None
 
     def design(self) -> Design:
         """The inner x outer design of this study."""
@@ -276,6 +283,13 @@ def _doe_study(data: Mapping[str, Any], study: Mapping[str, Any], file: Path) ->
         if unknown:
             raise _fail(source, "findings", f"name unknown factors {sorted(unknown)}")
 
+    model_options = data.get("model", {})
+    if not isinstance(model_options, dict):
+        raise _fail(source, "model", f"= {model_options!r} must be a table")
+    from tiremodels.comparison import _check_model_options, parse_reduction_table
+
+    _check_model_options(models[fidelity], fidelity, model_options, source)
+    training = parse_reduction_table(data, fidelity, model_options, source, folder)
     return StudySpec(
         name=str(study.get("name", file.stem)),
         title=str(study.get("title", file.stem)),
@@ -296,6 +310,8 @@ def _doe_study(data: Mapping[str, Any], study: Mapping[str, Any], file: Path) ->
         response_options=options,
         findings=findings,
         source=source,
+        model_options=dict(model_options),
+        training=training,
     )
 
 
@@ -329,20 +345,30 @@ class Evaluation:
     axle: str
     response: str
     response_options: Mapping[str, Any]
+    #: ``from_tir`` options of the base model (with the reduction's path for ``fe-mem``).
+    model_options: Mapping[str, Any] = field(default_factory=dict)
 
 
 @functools.lru_cache(maxsize=16)
-def _base_model(fidelity: str, tire: str, integrator: str) -> TireModel:
+def _base_model(fidelity: str, tire: str, integrator: str, options: str = "{}") -> TireModel:
     cls = registered_models()[fidelity]
     from_tir = getattr(cls, "from_tir", None)
     if from_tir is None:
         raise StudyError(f"fidelity {fidelity!r} cannot be built from a .tir file yet")
+    model_options = json.loads(options)
     if fidelity == "rigid-ring":
         from tiremodels.rigidring import SolverOptions
 
-        solver = SolverOptions(integrator="rk4" if integrator == "rk4" else "cvodes")
+        integrator = model_options.pop("integrator", integrator)
+        solver = SolverOptions(
+            integrator="rk4" if integrator == "rk4" else "cvodes", **model_options
+        )
         return from_tir(tire, solver=solver)  # type: ignore[no-any-return]
-    return from_tir(tire)  # type: ignore[no-any-return]
+    return from_tir(tire, **model_options)  # type: ignore[no-any-return]
+
+
+def _options_key(options: Mapping[str, Any]) -> str:
+    return json.dumps(dict(options), sort_keys=True, default=str)
 
 
 @functools.lru_cache(maxsize=32)
@@ -358,21 +384,24 @@ def _rig(job: Evaluation) -> RoadRun:
 
 
 @functools.lru_cache(maxsize=64)
-def _reference(fidelity: str, tire: str, integrator: str, rig: RoadRun) -> RoadRunResult:
-    result = _base_model(fidelity, tire, integrator).run(rig)
+def _reference(
+    fidelity: str, tire: str, integrator: str, rig: RoadRun, options: str = "{}"
+) -> RoadRunResult:
+    result = _base_model(fidelity, tire, integrator, options).run(rig)
     assert isinstance(result, RoadRunResult)
     return result
 
 
 def evaluate(job: Evaluation) -> dict[str, float]:
     """Run one (inner row, outer row, speed): ``model.with_parameters(...).run(rig)`` + response."""
-    base = _base_model(job.fidelity, job.tire, job.integrator)
+    model_key = _options_key(job.model_options)
+    base = _base_model(job.fidelity, job.tire, job.integrator, model_key)
     model = base.with_parameters(**job.settings)
     rig = _rig(job)
     result = model.run(rig)
     assert isinstance(result, RoadRunResult)
     if job.response == "correlation":
-        reference = _reference(job.fidelity, job.tire, job.integrator, rig)
+        reference = _reference(job.fidelity, job.tire, job.integrator, rig, model_key)
         signal = str(job.response_options.get("signal", "contact_normal_force"))
         return correlation_response(result, reference, signal)
     options = job.response_options
@@ -384,10 +413,26 @@ def evaluate(job: Evaluation) -> dict[str, float]:
     )
 
 
-def study_tasks(spec: StudySpec, design: Design) -> list[Task]:
-    """One task per (run of the design, speed)."""
+def study_tasks(
+    spec: StudySpec,
+    design: Design,
+    model_options: Mapping[str, Mapping[str, Any]] | None = None,
+) -> list[Task]:
+    """One task per (run of the design, speed).
+
+    ``model_options`` maps a tire file to its model options when they differ per tire (the
+    trained reduction of each tire); by default every run has :attr:`StudySpec.model_options`.
+    A run's key covers the model options (and so the reduction it uses) when there are any.
+    """
     tasks = []
     for run in design.runs():
+        tire = str(run.noise["tire"])
+        options = dict(spec.model_options)
+        if model_options is not None and tire in model_options:
+            options = dict(model_options[tire])
+        suffix = ""
+        if options:
+            suffix = "-m" + sha256(_options_key(options).encode()).hexdigest()[:8]
         for speed in spec.speeds_kph:
             job = Evaluation(
                 fidelity=spec.fidelity,
@@ -403,6 +448,7 @@ def study_tasks(spec: StudySpec, design: Design) -> list[Task]:
                 axle=spec.axle,
                 response=spec.response,
                 response_options=dict(spec.response_options),
+                model_options=options,
             )
             labels = {
                 "run": run.index + 1,
@@ -414,7 +460,7 @@ def study_tasks(spec: StudySpec, design: Design) -> list[Task]:
                 "load": float(run.noise["load"]),
             }
             # the row numbers keep keys unique when an array's unused columns repeat a row
-            key = f"{run.key[:24]}-r{run.inner_row + 1}c{run.outer_row + 1}-{speed:g}kph"
+            key = f"{run.key[:24]}-r{run.inner_row + 1}c{run.outer_row + 1}-{speed:g}kph{suffix}"
             tasks.append(Task(key=key, payload=job, labels=labels))
     return tasks
 
@@ -677,6 +723,41 @@ def _write_report(
 # ------------------------------------------------------------------------------ entry point
 
 
+def _train_reductions(
+    spec: StudySpec,
+    folder: Path,
+    **runner: Any,
+) -> dict[str, dict[str, Any]] | None:
+    """The model options of every tire with its trained reduction (``[reduction]``), or None.
+
+    Each tire of the noise factor gets a reduction trained for the study's first road and
+    load and its lowest speed over that run (to ``after`` metres past the road feature); the
+    reductions live in ``OUT/reduction/`` and a rerun reuses them.
+    """
+    if spec.training is None:
+        return None
+    noise = {factor.name: factor for factor in spec.noise}
+    road = str(noise["road"].levels[0])
+    load = float(noise["load"].levels[0])
+    speed = min(spec.speeds_kph)
+    rig = RoadRun.past_feature(
+        _road(road), speed / 3.6, after=spec.after, start=spec.start, load=load,
+        axle=spec.axle, sample_rate=spec.sample_rate,
+    )  # fmt: skip
+    plan = spec.training.plan(
+        road=road, speed_kph=speed, load=load, start=rig.start,
+        distance=rig.speed * rig.run_duration, sample_rate=spec.sample_rate,
+    )  # fmt: skip
+    options: dict[str, dict[str, Any]] = {}
+    for tire in noise["tire"].levels:
+        path = ensure_reduction(
+            str(tire), spec.model_options, plan, spec.training.settings(),
+            folder / "reduction", **runner,
+        )  # fmt: skip
+        options[str(tire)] = {**spec.model_options, "reduction": str(path)}
+    return options
+
+
 def run_study(
     path: str | os.PathLike[str],
     out: str | os.PathLike[str],
@@ -704,8 +785,11 @@ def run_study(
     design = spec.design()
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
+    options = _train_reductions(
+        spec, folder, executor=executor, workers=workers, scheduler=scheduler, progress=progress
+    )
     store = RunStore(folder)  # records in OUT/runs/
-    tasks = study_tasks(spec, design)
+    tasks = study_tasks(spec, design, options)
     reused = len(store.done() & {task.key for task in tasks})
     started = time.perf_counter()
     runs = run_tasks(

@@ -132,12 +132,15 @@ class ReducedFETire(FETire):
             (or :meth:`save`); its mesh, rim and cavity options are used.
         **options
             Other :class:`~tiremodels.fetire.system.FETireOptions` (structure, spectral
-            radius, lead-in, progress, ...).
+            radius, lead-in, progress, ...). ``mesh``, ``rim`` and ``cavity`` may be given
+            when they are those the reduction was trained with.
 
         Raises
         ------
         ValueError
-            Without ``reduction``, or when it sets a structural option the file contradicts.
+            Without ``reduction``.
+        ReductionMismatchError
+            When ``mesh``, ``rim`` or ``cavity`` differ from the reduction's.
         """
         if reduction is None:
             raise ValueError(
@@ -148,6 +151,14 @@ class ReducedFETire(FETire):
         trained = pickle.loads(blob) if blob else None
         base = FETire.from_tir(path)
         if isinstance(trained, FETire):
+            for name in STRUCTURAL_OPTIONS:
+                if name in options:
+                    given = options.pop(name)
+                    if str(given) != str(getattr(trained.options, name)):
+                        raise ReductionMismatchError(
+                            f"{name} = {given!r}, but the reduction {reduction} was trained "
+                            f"with {name} = {getattr(trained.options, name)!r}"
+                        )
             base = base.with_options(
                 **{name: getattr(trained.options, name) for name in STRUCTURAL_OPTIONS}
             )

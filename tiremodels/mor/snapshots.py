@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from tiremodels._validation import require_positive
 from tiremodels.doe.runner import RunStore, Task, run_tasks
-from tiremodels.fe.solvers import eigenmodes
+from tiremodels.fe.solvers import ConvergenceError, eigenmodes
 from tiremodels.fetire.model import FETire
 from tiremodels.fetire.system import road_level, run_averaging
 from tiremodels.road import parse_road_spec
@@ -96,6 +96,16 @@ class SnapshotPlan:
                 raise ValueError(f"{name} = {value!r} must be an integer >= 1")
 
 
+#: Road shifts [m] tried in turn for a configuration whose homotopy fails: the load-stepping
+#: Newton can stall where a node sits on a kink of the sampled road; a millimetre further on the
+#: road (a fraction of the configuration spacing) the same deformation pattern solves.
+RETRY_SHIFTS = (0.0, 1.0e-3, -1.0e-3)
+
+#: Largest share of failed configurations a training may do without (they are left out, with a
+#: warning); more failures raise.
+MAX_FAILED_SHARE = 0.25
+
+
 def configuration_positions(plan: SnapshotPlan) -> FloatArray:
     """Road coordinates [m] of the configurations: ``start + distance k / count``."""
     return plan.start + plan.distance * np.arange(plan.count) / plan.count
@@ -125,17 +135,23 @@ def _configuration(job: _Job) -> dict[str, float]:
     road = parse_road_spec(plan.road)
     level = road_level(road, plan.start)
     free = system.free_rolling(plan.load, plan.speed)
-    position = float(configuration_positions(plan)[job.index])
-    state = system.solve_on_road(
-        road,
-        free.deflection,
-        free,
-        omega=free.omega,
-        speed=plan.speed,
-        start=position,
-        reference_height=level,
-        averaging=run_averaging(plan.speed, system.time_step(plan.sample_rate)),
-    )
+    planned = float(configuration_positions(plan)[job.index])
+    averaging = run_averaging(plan.speed, system.time_step(plan.sample_rate))
+    for attempt, shift in enumerate(RETRY_SHIFTS):
+        position = planned + shift
+        try:
+            state = system.solve_on_road(
+                road, free.deflection, free, omega=free.omega, speed=plan.speed,
+                start=position, reference_height=level, averaging=averaging,
+            )  # fmt: skip
+            break
+        except ConvergenceError as error:
+            if attempt == len(RETRY_SHIFTS) - 1:
+                raise
+            logger.info(
+                "configuration %d at %.4f m failed (%s); retrying %.1f mm further",
+                job.index, position, error, 1e3 * (RETRY_SHIFTS[attempt + 1] - shift),
+            )  # fmt: skip
     stiffness = system.structural_tangent(state)
     symmetric = sp.csr_matrix(0.5 * (stiffness + stiffness.T))
     _, structural = eigenmodes(symmetric, system.mass, plan.modes, shift=-1.0, fixed=system.fixed)
@@ -274,12 +290,19 @@ def compute_snapshots(
         scheduler=scheduler,
         progress=progress,
         description="snapshots",
+        retry_failed=True,  # a failed configuration is tried again (the others are kept)
     )
     failed = table[table["status"] != "ok"] if "status" in table else table.iloc[0:0]
-    if len(failed):
+    if len(failed) > MAX_FAILED_SHARE * plan.count or len(failed) == plan.count:
         raise RuntimeError(
-            f"{len(failed)} of {plan.count} configurations failed; see {root / 'runs'}"
+            f"{len(failed)} of {plan.count} configurations failed (at most "
+            f"{MAX_FAILED_SHARE:.0%} may); see {root / 'runs'}"
         )
+    if len(failed):
+        logger.warning(
+            "snapshots: training without %d of %d configurations (%s); see %s",
+            len(failed), plan.count, ", ".join(map(str, failed["key"])), root / "runs",
+        )  # fmt: skip
     return Snapshots.load(root)
 
 
