@@ -491,6 +491,7 @@ def eigenmodes(
     *,
     shift: float = 0.0,
     fixed: ArrayLike | None = None,
+    warn_unstable: bool = True,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Natural frequencies and mass-normalised modes of ``K phi = omega^2 M phi``.
 
@@ -512,6 +513,10 @@ def eigenmodes(
         Shift ``sigma`` in eigenvalue units, ``omega^2`` in (rad/s)^2: the modes nearest it.
     fixed : array_like of int, optional
         Constrained dofs: eliminated; the modes are zero there.
+
+    warn_unstable : bool, optional
+        Log a warning for negative eigenvalues (False where they are expected, e.g. the
+        symmetric part of a rolling tangent with friction, used only for its shapes).
 
     Returns
     -------
@@ -546,7 +551,7 @@ def eigenmodes(
     vectors = vectors * _sign_convention(vectors)
 
     negative = values < -1e-9 * max(float(np.max(np.abs(values))), 1e-300)
-    if np.any(negative):
+    if np.any(negative) and warn_unstable:
         logger.warning("eigenmodes: %d negative eigenvalues (unstable)", int(negative.sum()))
     frequencies = np.sqrt(np.clip(values, 0.0, None)) / (2.0 * math.pi)
     logger.debug("eigenmodes (%s): %s Hz", "dense" if dense else "eigsh", frequencies)

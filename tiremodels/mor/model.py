@@ -22,6 +22,7 @@ from typing import Any, ClassVar, Self
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from tiremodels.data import tire_file
 from tiremodels.fe.solvers import gyroscopic_modes
@@ -30,6 +31,7 @@ from tiremodels.fetire.system import LoadedState
 from tiremodels.model import register_model
 from tiremodels.mor.reduced import ReducedSystem, Reduction
 from tiremodels.mor.snapshots import SnapshotPlan
+from tiremodels.rigs import Rig, RigResult
 
 __all__ = ["EXAMPLE_PLAN", "ReducedFETire", "ReductionMismatchError"]
 
@@ -206,6 +208,13 @@ class ReducedFETire(FETire):
             f"ReducedFETire (fe-mem, {r.structure_size}+{r.cavity_size} dofs, "
             f"{r.sampled_elements} sampled elements) of {self.full.describe()}"
         )
+
+    def _run(self, rig: Rig) -> RigResult:
+        # The reduced operators are small dense matrices (k ~ 100): multithreaded BLAS only
+        # adds synchronisation, and on a busy machine (a DOE on every core) it is several
+        # times slower (docs/decisions/0012). One BLAS thread per run.
+        with threadpool_limits(limits=1, user_api="blas"):
+            return super()._run(rig)
 
     @property
     def system(self) -> ReducedSystem:  # type: ignore[override]

@@ -108,7 +108,9 @@ def _static_training(
 
     def add(u: FloatArray, stiffness: sp.csr_matrix) -> None:
         symmetric = sp.csr_matrix(0.5 * (stiffness + stiffness.T))
-        _, shapes = eigenmodes(symmetric, system.mass, plan.modes, shift=-1.0, fixed=system.fixed)
+        _, shapes = eigenmodes(
+            symmetric, system.mass, plan.modes, shift=-1.0, fixed=system.fixed, warn_unstable=False
+        )
         states.append(u)
         modes.append(shapes)
         if system.options.cavity:

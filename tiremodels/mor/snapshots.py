@@ -154,7 +154,9 @@ def _configuration(job: _Job) -> dict[str, float]:
             )  # fmt: skip
     stiffness = system.structural_tangent(state)
     symmetric = sp.csr_matrix(0.5 * (stiffness + stiffness.T))
-    _, structural = eigenmodes(symmetric, system.mass, plan.modes, shift=-1.0, fixed=system.fixed)
+    _, structural = eigenmodes(
+        symmetric, system.mass, plan.modes, shift=-1.0, fixed=system.fixed, warn_unstable=False
+    )
     cavity_modes: FloatArray = np.zeros((0, 0))
     if system.options.cavity:
         cavity = system.cavity(state.u).cavity
