@@ -723,6 +723,10 @@ def _write_report(
 # ------------------------------------------------------------------------------ entry point
 
 
+#: Road length [m] trained before and after a road feature (about a contact patch).
+FEATURE_MARGIN = 0.15
+
+
 def _train_reductions(
     spec: StudySpec,
     folder: Path,
@@ -731,8 +735,9 @@ def _train_reductions(
     """The model options of every tire with its trained reduction (``[reduction]``), or None.
 
     Each tire of the noise factor gets a reduction trained for the study's first road and
-    load and its lowest speed over that run (to ``after`` metres past the road feature); the
-    reductions live in ``OUT/reduction/`` and a rerun reuses them.
+    load and its lowest speed: over the road feature (a cleat) with :data:`FEATURE_MARGIN`
+    either side, or over the whole run on a road without one; ``[reduction]`` may set the
+    range. The reductions live in ``OUT/reduction/`` and a rerun reuses them.
     """
     if spec.training is None:
         return None
@@ -744,9 +749,15 @@ def _train_reductions(
         _road(road), speed / 3.6, after=spec.after, start=spec.start, load=load,
         axle=spec.axle, sample_rate=spec.sample_rate,
     )  # fmt: skip
+    start, distance = rig.start, rig.speed * rig.run_duration
+    extent = getattr(_road(road), "feature_extent", None)
+    if extent is not None:
+        # a cleat: the configurations where the tire envelops it, a contact patch either side
+        start = float(extent[0]) - FEATURE_MARGIN
+        distance = float(extent[1]) - float(extent[0]) + 2.0 * FEATURE_MARGIN
     plan = spec.training.plan(
-        road=road, speed_kph=speed, load=load, start=rig.start,
-        distance=rig.speed * rig.run_duration, sample_rate=spec.sample_rate,
+        road=road, speed_kph=speed, load=load, start=start, distance=distance,
+        sample_rate=spec.sample_rate,
     )  # fmt: skip
     options: dict[str, dict[str, Any]] = {}
     for tire in noise["tire"].levels:
