@@ -39,6 +39,29 @@ def test_basis_is_mass_orthonormal_and_spans_its_training_set() -> None:
     assert truncated.size == 3
 
 
+def test_basis_spans_exact_vectors_whatever_the_tolerance() -> None:
+    rng = np.random.default_rng(2)
+    mass = sp.diags(rng.uniform(1.0, 3.0, 40)).tocsr()
+    dominant = rng.standard_normal((40, 3))
+    # nearly parallel to the dominant span: their own directions fall below the cut-off
+    near = dominant @ rng.standard_normal((3, 2)) + 1e-4 * rng.standard_normal((40, 2))
+    vectors = np.concatenate([dominant, near], axis=1)
+    plain = mass_orthonormal_basis(vectors, mass, tolerance=1e-2)
+    assert plain.size == 3 and plain.projection_error(near, mass).min() > 1e-6
+    with_exact = mass_orthonormal_basis(vectors, mass, tolerance=1e-2, exact=near)
+    # the near vectors are spanned exactly, the rest of the training set to the tolerance
+    assert with_exact.size == 3
+    assert np.allclose(with_exact.vectors.T @ (mass @ with_exact.vectors), np.eye(3), atol=1e-10)
+    assert np.max(with_exact.projection_error(near, mass)) < 1e-8
+    assert np.max(with_exact.projection_error(dominant, mass)) < 1e-2
+    # a direction outside the span of everything else still counts
+    outside = rng.standard_normal((40, 1))
+    bigger = mass_orthonormal_basis(
+        np.concatenate([vectors, outside], axis=1), mass, 1e-2, exact=near
+    )
+    assert bigger.size == 4 and bigger.projection_error(outside, mass)[0] < 1e-8
+
+
 def test_basis_refuses_bad_input() -> None:
     mass = sp.identity(4, format="csr")
     with pytest.raises(ValueError, match="tolerance"):

@@ -68,6 +68,7 @@ def mass_orthonormal_basis(
     tolerance: float = 1e-8,
     *,
     max_size: int | None = None,
+    exact: ArrayLike | None = None,
 ) -> ReducedBasis:
     """A basis spanning ``vectors`` to ``tolerance``, orthonormal in the ``mass`` inner product.
 
@@ -86,7 +87,13 @@ def mass_orthonormal_basis(
     tolerance : float
         Relative singular-value cut-off, in (0, 1).
     max_size : int, optional
-        Largest number of basis vectors.
+        Largest number of basis vectors (not counting ``exact``).
+    exact : array_like, shape (n, e), optional
+        Vectors the basis spans exactly, whatever the tolerance (e.g. the modes of the state a
+        modal rig analyses: Rayleigh-Ritz then returns their frequencies). They come first;
+        the training vectors are projected off them in the mass inner product before the
+        truncated SVD, whose cut-off stays ``tolerance`` times the largest singular value of
+        the unprojected training set.
 
     Returns
     -------
@@ -97,6 +104,25 @@ def mass_orthonormal_basis(
     ValueError
         If the vectors are empty, not finite, of the wrong shape, or all of zero mass norm.
     """
+    if exact is not None:
+        kept = mass_orthonormal_basis(exact, mass, 1e-10).vectors
+        x = np.asarray(vectors, dtype=np.float64)
+        whole = mass_orthonormal_basis(x, mass, tolerance)
+        rest = x - kept @ (kept.T @ np.asarray(cast(Any, mass) @ x))
+        scale = np.sqrt(np.maximum(np.einsum("ij,ij->j", x, np.asarray(cast(Any, mass) @ x)), 0))
+        rest = rest / np.maximum(scale, 1e-300)  # the scaling of the unprojected vectors
+        basis = kept
+        if np.any(np.abs(rest) > 0):
+            cut = tolerance * whole.singular_values[0]
+            projected = _truncated(rest, mass, cut, max_size, relative=False)
+            if projected.size:
+                # re-orthonormalise against the exact part (round-off of the projection)
+                projected = projected - kept @ (kept.T @ np.asarray(cast(Any, mass) @ projected))
+                basis = np.concatenate([kept, projected], axis=1)
+                basis = mass_orthonormal_basis(basis, mass, 1e-12).vectors
+        return ReducedBasis(
+            vectors=basis, singular_values=whole.singular_values, tolerance=float(tolerance)
+        )
     x = np.asarray(vectors, dtype=np.float64)
     if x.ndim != 2 or x.shape[1] == 0:
         raise ValueError(f"vectors has shape {x.shape}, expected (n, m >= 1)")
@@ -130,3 +156,25 @@ def mass_orthonormal_basis(
         count = min(count, int(max_size))
     basis = q @ (p / np.sqrt(lam)) @ u[:, :count]
     return ReducedBasis(vectors=basis, singular_values=singular, tolerance=float(tolerance))
+
+
+def _truncated(
+    x: FloatArray, mass: Matrix, cut: float, max_size: int | None, *, relative: bool
+) -> FloatArray:
+    """Mass-orthonormal directions of ``x`` (unscaled columns) with singular value > ``cut``."""
+    m = cast(Any, mass)
+    q, r = np.linalg.qr(x)
+    b = q.T @ np.asarray(m @ q)
+    lam, p = scipy.linalg.eigh(0.5 * (b + b.T))
+    positive = lam > 1e-14 * max(float(lam.max()), 1e-300)
+    lam, p = lam[positive], p[:, positive]
+    if lam.size == 0:
+        return np.zeros((x.shape[0], 0))
+    factor = np.sqrt(lam)[:, None] * p.T
+    u, singular, _ = np.linalg.svd(factor @ r, full_matrices=False)
+    threshold = cut * singular[0] if relative else cut
+    count = int(np.sum(singular > threshold))
+    if max_size is not None:
+        count = min(count, int(max_size))
+    result: FloatArray = q @ (p / np.sqrt(lam)) @ u[:, :count]
+    return result

@@ -70,6 +70,11 @@ class ReductionSettings:
         Lowest modes of the reference state along which perturbed states train the sampling.
     perturbation : float
         Largest displacement [m] of a perturbed training state.
+    exact_inflated_modes : bool
+        Span the modes of the inflated, unloaded tire exactly (whatever ``basis_tolerance``).
+        Off by default: the modal error of the reduced model comes from the sampled tangent,
+        not the basis (on the coarse example the largest modal error grows from 0.25 % to
+        2.0 % with it, ``docs/theory/mem.md`` section 6).
     """
 
     basis_tolerance: float = 1e-4
@@ -79,6 +84,7 @@ class ReductionSettings:
     static_loads: tuple[float, ...] = (0.5, 1.0, 1.5)
     perturbed_modes: int = 12
     perturbation: float = 1e-3
+    exact_inflated_modes: bool = False
 
     def __post_init__(self) -> None:
         for name in ("basis_tolerance", "cavity_tolerance"):
@@ -199,7 +205,10 @@ def train_reduction(
         ],
         axis=1,
     )
-    basis = mass_orthonormal_basis(structure, system.mass, settings.basis_tolerance)
+    inflated_modes = static["modes"][:, : plan.modes] if settings.exact_inflated_modes else None
+    basis = mass_orthonormal_basis(
+        structure, system.mass, settings.basis_tolerance, exact=inflated_modes
+    )
     cavity_basis = np.zeros((0, 0))
     cavity_size = 0
     if system.options.cavity:
