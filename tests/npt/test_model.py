@@ -1,0 +1,67 @@
+"""The NPT's static press: force, stiffness and footprint against deflection (coarse mesh)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tiremodels.model import UnsupportedRigError
+from tiremodels.npt import NPTTire
+from tiremodels.rigs import FreeRolling, StaticLoad, StaticLoadResult
+
+
+@pytest.fixture(scope="module")
+def tire() -> NPTTire:
+    return NPTTire.example()
+
+
+@pytest.fixture(scope="module")
+def curve(tire: NPTTire) -> StaticLoadResult:
+    result = tire.run(StaticLoad(deflections=(0.005, 0.010, 0.015)))
+    assert isinstance(result, StaticLoadResult)
+    return result
+
+
+def test_force_grows_and_the_radial_stiffness_softens_with_deflection(
+    curve: StaticLoadResult,
+) -> None:
+    table = curve.curve
+    assert np.all(np.diff(table["Fz"]) > 0)
+    # the paper (seeds/002, section 4.1): "the radial stiffness of the tire decreases with an
+    # increasing displacement" (a softening spring)
+    assert np.all(np.diff(table["radial_stiffness"]) < 0)
+    assert np.all(np.diff(table["contact_length"]) > 0)
+    geometry = NPTTire.example().geometry
+    np.testing.assert_allclose(
+        table["contact_area"],
+        table["contact_length"] * geometry.width * geometry.tread_coverage,
+        rtol=1e-12,
+    )
+    pressure = curve.pressure
+    assert pressure is not None and (pressure["pressure"] >= 0).all()
+    assert set(pressure["point"]) == {0, 1, 2}
+
+
+def test_the_linearised_stiffness_is_the_derivative_of_the_force(tire: NPTTire) -> None:
+    state = tire.press(0.010)
+    step = 1e-5
+    above, below = tire.press(0.010 + step, state), tire.press(0.010 - step, state)
+    rise = np.sum(above.contact.normal_forces) - np.sum(below.contact.normal_forces)
+    difference = rise / (2 * step)
+    assert tire.system.radial_stiffness(state) == pytest.approx(difference, rel=5e-3)
+
+
+def test_a_load_controlled_press_finds_its_load_and_thinner_spokes_are_softer(
+    tire: NPTTire,
+) -> None:
+    nominal = tire.run(StaticLoad(loads=(3563.5,))).curve  # type: ignore[attr-defined]
+    assert nominal["Fz"].iloc[0] == pytest.approx(3563.5, rel=1e-4)
+    thinner = tire.with_parameters(spoke_thickness=0.003)
+    assert thinner.geometry.spoke_thickness == 0.003 and tire.geometry.spoke_thickness == 0.004
+    softer = thinner.run(StaticLoad(loads=(3563.5,))).curve  # type: ignore[attr-defined]
+    assert softer["deflection"].iloc[0] > nominal["deflection"].iloc[0]
+
+
+def test_rolling_rigs_are_not_supported_yet(tire: NPTTire) -> None:
+    with pytest.raises(UnsupportedRigError):
+        tire.run(FreeRolling(speed=2.78, load=3000.0))
