@@ -17,7 +17,7 @@ def tire() -> NPTTire:
 
 @pytest.fixture(scope="module")
 def curve(tire: NPTTire) -> StaticLoadResult:
-    result = tire.run(StaticLoad(deflections=(0.005, 0.010, 0.015)))
+    result = tire.run(StaticLoad(deflections=(0.005, 0.010, 0.020)))
     assert isinstance(result, StaticLoadResult)
     return result
 
@@ -31,6 +31,9 @@ def test_force_grows_and_the_radial_stiffness_softens_with_deflection(
     # increasing displacement" (a softening spring)
     assert np.all(np.diff(table["radial_stiffness"]) < 0)
     assert np.all(np.diff(table["contact_length"]) > 0)
+    # the default spoke thickness is calibrated on the paper's largest test force, 3563.5 N
+    # (seeds/002 section 2.2), read at the 20 mm of its rolling study (section 4)
+    assert table["Fz"].iloc[2] == pytest.approx(3563.5, rel=0.02)
     geometry = NPTTire.example().geometry
     np.testing.assert_allclose(
         table["contact_area"],
@@ -56,8 +59,8 @@ def test_a_load_controlled_press_finds_its_load_and_thinner_spokes_are_softer(
 ) -> None:
     nominal = tire.run(StaticLoad(loads=(3563.5,))).curve  # type: ignore[attr-defined]
     assert nominal["Fz"].iloc[0] == pytest.approx(3563.5, rel=1e-4)
-    thinner = tire.with_parameters(spoke_thickness=0.003)
-    assert thinner.geometry.spoke_thickness == 0.003 and tire.geometry.spoke_thickness == 0.004
+    thinner = tire.with_parameters(spoke_thickness=0.0014)
+    assert thinner.geometry.spoke_thickness == 0.0014 and tire.geometry.spoke_thickness == 0.0017
     softer = thinner.run(StaticLoad(loads=(3563.5,))).curve  # type: ignore[attr-defined]
     assert softer["deflection"].iloc[0] > nominal["deflection"].iloc[0]
 

@@ -61,8 +61,9 @@ class NPTGeometry:
     spoke_pairs : int
         Number of spoke pairs: 24 (one pair spans 15 deg, the paper).
     spoke_thickness : float
-        Thickness of a spoke plate (chosen: 4 mm; to be calibrated on the force-deflection
-        curve).
+        Thickness of a spoke plate: 1.7 mm, calibrated so that the press to 20 mm gives the
+        paper's largest test force, 3563.5 N (:func:`tiremodels.npt.calibration.
+        calibrate_spoke_thickness`: 1.69 mm).
     spoke_bow : float
         Sagitta of a spoke's curve over its length (chosen: 0.08).
     pair_spacing : float
@@ -86,7 +87,7 @@ class NPTGeometry:
     hub_radius: float = 0.1778
     inner_ring_thickness: float = 0.006
     spoke_pairs: int = 24
-    spoke_thickness: float = 0.004
+    spoke_thickness: float = 0.0017
     spoke_bow: float = 0.08
     pair_spacing: float = 0.25
     shear_band_thickness: float = 0.016

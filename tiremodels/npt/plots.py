@@ -62,8 +62,8 @@ def plot_npt_mesh(
             PolyCollection(
                 list(polygons),
                 facecolors=colour,
-                edgecolors="white",
-                linewidths=0.2,
+                edgecolors=colour if part == "spokes" else "white",  # thin: no white edges
+                linewidths=0.4 if part == "spokes" else 0.2,
                 label=part.replace("_", " "),
             )
         )
