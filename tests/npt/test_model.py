@@ -45,6 +45,18 @@ def test_force_grows_and_the_radial_stiffness_softens_with_deflection(
     assert set(pressure["point"]) == {0, 1, 2}
 
 
+def test_markers_move_with_the_hub_at_one_end_and_the_road_at_the_other(tire: NPTTire) -> None:
+    state = tire.press(0.010)
+    left, right = (tire.marker_displacements(state, spoke) for spoke in (0, 1))
+    assert list(left["marker"]) == ["I", "II", "III", "IV", "V"]
+    assert left["dY"].iloc[0] == pytest.approx(0.010, abs=1e-4)  # bonded to the held hub
+    assert abs(left["dY"].iloc[-1]) < 1e-3  # on the shear band pressed onto the road
+    np.testing.assert_allclose(left["dX"], -right["dX"], atol=1e-9)  # the pair is symmetric
+    assert left["dX"].iloc[2] < 0  # the left spoke of the "()" pair bows further out
+    with pytest.raises(ValueError, match=r"spoke = 99 must be in \[0, 47\]"):
+        tire.marker_displacements(state, 99)
+
+
 def test_the_linearised_stiffness_is_the_derivative_of_the_force(tire: NPTTire) -> None:
     state = tire.press(0.010)
     step = 1e-5

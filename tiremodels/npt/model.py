@@ -283,6 +283,52 @@ class NPTTire(TireModel):
         """The static press at ``deflection`` [m] (hub held, road raised), with its state."""
         return self.system.press(deflection, start)
 
+    def marker_displacements(
+        self,
+        state: PressedState,
+        spoke: int = 0,
+        fractions: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0),
+    ) -> pd.DataFrame:
+        """Displacements of markers on a spoke's mid-surface, as a camera fixed to the road sees.
+
+        The paper tracks five points (I-V) on one spoke by digital image correlation while the
+        hub is lowered onto a fixed plate (seeds/002, section 3.3, Table 3). Here the hub is held
+        and the road raised, so the road-fixed displacement is ``u - (0, deflection)``.
+
+        Parameters
+        ----------
+        state : PressedState
+            A press (:meth:`press`).
+        spoke : int
+            Spoke index; spokes 0 and 1 form the pair at the bottom.
+        fractions : tuple of float
+            Marker positions along the spoke, 0 at the inner ring (hub end), 1 at the shear band.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``marker`` (I, II, ...), ``fraction``, ``x``, ``z`` (reference position [m]),
+            ``dX`` [m] (forward) and ``dY`` [m] (downward, as the hub moves).
+        """
+        npt = self.system.npt
+        if not 0 <= spoke < npt.spoke_count:
+            raise ValueError(f"spoke = {spoke} must be in [0, {npt.spoke_count - 1}]")
+        numerals = ("I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
+        if len(fractions) > len(numerals):
+            raise ValueError(f"at most {len(numerals)} markers, got {len(fractions)}")
+        rows = []
+        for numeral, fraction in zip(numerals, fractions, strict=False):
+            node = npt.spoke_point(spoke, fraction)
+            x, z = npt.mesh.nodes[node]
+            ux, uz = state.u[2 * node], state.u[2 * node + 1]
+            rows.append(
+                {
+                    "marker": numeral, "fraction": fraction, "x": float(x), "z": float(z),
+                    "dX": float(ux), "dY": float(state.deflection - uz),
+                }
+            )  # fmt: skip
+        return pd.DataFrame(rows)
+
     def _press_to_load(self, load: float, start: PressedState | None) -> PressedState:
         """Newton on the deflection for ``Fz = load`` [N], with the linearised stiffness."""
         system = self.system
