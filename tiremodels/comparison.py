@@ -264,17 +264,29 @@ class ComparisonSpec:
     training: TrainingSpec | None = None
 
     def training_plan(self) -> SnapshotPlan:
-        """The snapshot plan of :attr:`training`, by default over the first road's run."""
+        """The snapshot plan of :attr:`training`, by default over the first road's run.
+
+        On a road with a feature (a cleat) the configurations cover the feature with
+        :data:`tiremodels.study.FEATURE_MARGIN` either side, as in a DOE study.
+        """
+        from tiremodels.study import FEATURE_MARGIN
+
         if self.training is None:
             raise StudyError(f"{self.source}: the study has no [reduction] table")
         road = self.roads[0]
         duration = self.rig.duration if road.duration is None else road.duration
+        start = self.rig.start if road.start is None else road.start
+        distance = self.rig.speed_kph / 3.6 * (self.rig.settle + duration)
+        extent = getattr(_road(road.spec), "feature_extent", None)
+        if extent is not None:
+            start = float(extent[0]) - FEATURE_MARGIN
+            distance = float(extent[1]) - float(extent[0]) + 2.0 * FEATURE_MARGIN
         return self.training.plan(
             road=road.spec,
             speed_kph=self.rig.speed_kph,
             load=self.rig.load,
-            start=self.rig.start if road.start is None else road.start,
-            distance=self.rig.speed_kph / 3.6 * (self.rig.settle + duration),
+            start=start,
+            distance=distance,
             sample_rate=self.rig.sample_rate,
         )
 

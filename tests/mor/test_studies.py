@@ -167,3 +167,60 @@ def test_ensure_reduction_keys_the_folder_by_what_it_depends_on(tmp_path: Path) 
         tire, {"mesh": "coarse", "cavity": False}, plan, settings, tmp_path, progress=False
     )
     assert other != first and other.is_file()
+
+
+REDUCED_COMPARISON = """
+[study]
+kind = "comparison"
+name = "mem_cleat"
+fidelity = "fe-mem"
+tire = "205/55R16"
+
+[model]
+mesh = "coarse"
+
+[reduction]
+count = 6
+
+[rig]
+load = 3000.0
+speed_kph = 36.0
+duration = 0.2
+sample_rate = 1000.0
+start = 0.5
+
+[[roads]]
+name = "cleat"
+spec = "trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=1.0"
+
+[[cases]]
+name = "2.0 bar"
+parameters = { inflation_pressure = 2.0e5 }
+
+[[cases]]
+name = "2.0 bar, flexible rim"
+parameters = { inflation_pressure = 2.0e5 }
+options = { rim = "flexible" }
+
+[response]
+signals = ["Fz"]
+
+[[comparisons]]
+name = "rim"
+title = "Rigid against flexible rim"
+cases = ["2.0 bar", "2.0 bar, flexible rim"]
+signal = "Fz"
+"""
+
+
+def test_a_reduced_comparison_trains_over_the_cleat_and_refuses_a_mesh_change(
+    tmp_path: Path,
+) -> None:
+    with pytest.raises(StudyError, match=r"cases\[1\].options.rim: changes the mesh"):
+        load_study(_study(tmp_path, REDUCED_COMPARISON))
+    rigid = REDUCED_COMPARISON.replace('options = { rim = "flexible" }', "")
+    spec = load_study(_study(tmp_path, rigid.replace("flexible rim", "again"), "ok.toml"))
+    plan = spec.training_plan()  # type: ignore[union-attr]
+    # the cleat spans 1.0-1.07 m: the configurations cover it with 0.15 m either side
+    assert plan.start == pytest.approx(0.85) and plan.distance == pytest.approx(0.37)
+    assert (plan.count, plan.speed, plan.load) == (6, 10.0, 3000.0)
