@@ -73,6 +73,8 @@ def test_the_reduction_table_is_parsed_with_clear_errors() -> None:
         parse_training({"count": 0}, "s.toml")
     with pytest.raises(ValueError, match=r"reduction.distance = -1.0 must be > 0"):
         parse_training({"distance": -1.0}, "s.toml")
+    with pytest.raises(ValueError, match=r"reduction.road = 'bump:1': "):
+        parse_training({"road": "bump:1"}, "s.toml")
     with pytest.raises(ValueError, match=r"basis_tolerance = 2.0 must be in \(0, 1\)"):
         parse_training({"basis_tolerance": 2.0}, "s.toml")
     plan = TrainingSpec(count=4).plan(

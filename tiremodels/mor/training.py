@@ -33,6 +33,7 @@ from typing import Any, Literal
 
 from tiremodels.mor.reductor import ReductionSettings, train_reduction
 from tiremodels.mor.snapshots import SnapshotPlan
+from tiremodels.road import parse_road_spec
 
 __all__ = ["TRAINING_KEYS", "TrainingSpec", "ensure_reduction", "parse_training"]
 
@@ -129,6 +130,11 @@ def parse_training(table: Mapping[str, Any], source: str) -> TrainingSpec:
         if field.name == "road" or field.name == "method":
             if not isinstance(value, str):
                 raise ValueError(f"{where} must be a string")
+            if field.name == "road":
+                try:
+                    parse_road_spec(value)
+                except ValueError as error:
+                    raise ValueError(f"{where}: {error}") from error
         elif field.name in ("count", "modes", "cavity_modes"):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{where} must be an integer >= 1")
