@@ -121,6 +121,16 @@ def test_newton_solves_sparse_nonlinear_bar_of_200_dofs_quadratically() -> None:
     assert np.all(np.diff(result.solution) > 0)
 
 
+def test_every_lu_ordering_gives_the_same_solution_and_a_bad_one_is_refused() -> None:
+    system = hardening_bar(60)
+    reference = newton(system, np.zeros(60)).solution
+    for ordering in ("COLAMD", "MMD_ATA", "NATURAL"):
+        solution = newton(system, np.zeros(60), ordering=ordering).solution
+        np.testing.assert_allclose(solution, reference, rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match=r"ordering = 'AMD' must be one of"):
+        newton(system, np.zeros(60), ordering="AMD")  # type: ignore[arg-type]
+
+
 def test_newton_keeps_fixed_dofs_at_their_start_values() -> None:
     start = np.array([0.0, 0.004])
     result = newton(cubic_springs, start, fixed=[1])

@@ -16,7 +16,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, TypeAlias, cast
+from typing import Any, Literal, TypeAlias, cast
 
 import numpy as np
 import scipy.linalg
@@ -28,11 +28,13 @@ from tqdm import tqdm
 from tiremodels.fe.errors import InadmissibleStateError
 
 __all__ = [
+    "ORDERINGS",
     "ConvergenceError",
     "GeneralizedAlpha",
     "LoadSystem",
     "Matrix",
     "NewtonResult",
+    "Ordering",
     "ResidualTangent",
     "StateForce",
     "TimeHistory",
@@ -159,13 +161,21 @@ def _restrict(matrix: Matrix, free: NDArray[np.intp], size: int) -> Matrix:
     return dense[np.ix_(free, free)]
 
 
-def _solve(matrix: Matrix, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+#: Fill-reducing orderings :func:`newton` accepts (SuperLU's ``permc_spec``).
+Ordering: TypeAlias = Literal["MMD_AT_PLUS_A", "COLAMD", "MMD_ATA", "NATURAL"]
+ORDERINGS: tuple[Ordering, ...] = ("MMD_AT_PLUS_A", "COLAMD", "MMD_ATA", "NATURAL")
+
+
+def _solve(
+    matrix: Matrix, rhs: NDArray[np.float64], ordering: Ordering = "MMD_AT_PLUS_A"
+) -> NDArray[np.float64]:
     """Solve ``matrix x = rhs`` directly; ``ArithmeticError`` when singular or non-finite."""
     try:
         if scipy.sparse.issparse(matrix):
-            # minimum degree on A^T + A: far less fill than COLAMD on ring-shaped FE meshes
+            # default: minimum degree on A^T + A, far less fill than COLAMD on the ring-shaped
+            # tire meshes; spoked meshes (the NPT) fill far less with COLAMD
             lu = scipy.sparse.linalg.splu(
-                scipy.sparse.csc_matrix(cast(Any, matrix)), permc_spec="MMD_AT_PLUS_A"
+                scipy.sparse.csc_matrix(cast(Any, matrix)), permc_spec=ordering
             )
             solution = np.asarray(lu.solve(rhs), dtype=float)
         else:
@@ -220,6 +230,7 @@ def newton(
     line_search: bool = True,
     fixed: ArrayLike | None = None,
     step: float | None = None,
+    ordering: Ordering = "MMD_AT_PLUS_A",
 ) -> NewtonResult:
     """Solve ``r(u) = 0`` by Newton's method with a backtracking line search.
 
@@ -247,6 +258,9 @@ def newton(
         ``start``. The residual at these dofs (the reaction) is ignored.
     step : float, optional
         Load factor (-) or time (s) the solve belongs to; only named in errors and logs.
+    ordering : str, optional
+        Fill-reducing column ordering of the sparse LU (:data:`ORDERINGS`, SuperLU's
+        ``permc_spec``).
 
     Returns
     -------
@@ -263,6 +277,8 @@ def newton(
         raise ValueError(f"tolerance = {tolerance} must be > 0")
     if max_iterations < 1:
         raise ValueError(f"max_iterations = {max_iterations} must be >= 1")
+    if ordering not in ORDERINGS:
+        raise ValueError(f"ordering = {ordering!r} must be one of {ORDERINGS}")
     u = np.array(start, dtype=float).ravel()
     free = _free_dofs(u.size, fixed)
 
@@ -281,7 +297,7 @@ def newton(
 
     for iteration in range(1, max_iterations + 1):
         try:
-            correction = -_solve(_restrict(tangent, free, u.size), residual_free)
+            correction = -_solve(_restrict(tangent, free, u.size), residual_free, ordering)
         except ArithmeticError as error:
             raise ConvergenceError(
                 str(error), step=step, iteration=iteration, history=tuple(history)
@@ -360,6 +376,7 @@ def load_stepping(
     max_iterations: int = 30,
     line_search: bool = True,
     progress: bool = False,
+    ordering: Ordering = "MMD_AT_PLUS_A",
 ) -> NDArray[np.float64]:
     """Ramp a load factor from 0 to 1, solving with :func:`newton` at each increment.
 
@@ -384,6 +401,8 @@ def load_stepping(
         Passed to :func:`newton`.
     progress : bool, optional
         Show a tqdm bar of the load factor.
+    ordering : str, optional
+        Sparse LU ordering, passed to :func:`newton`.
 
     Returns
     -------
@@ -420,6 +439,7 @@ def load_stepping(
                     line_search=line_search,
                     fixed=fixed,
                     step=target,
+                    ordering=ordering,
                 )
             except ConvergenceError as error:
                 increment = 0.5 * (target - load)

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from tiremodels.fe.assembly import Assembler, ElementGroup
 from tiremodels.fe.contact import ContactState, RoadContact, contact_length, contact_window
 from tiremodels.fe.materials import NeoHookean
-from tiremodels.fe.solvers import load_stepping
+from tiremodels.fe.solvers import Ordering, load_stepping
 from tiremodels.fetire.model import UnsupportedRigSettingError
 from tiremodels.model import TireModel, check_parameter_values, register_model
 from tiremodels.npt.geometry import NPT_MESH_DENSITIES, NPTGeometry, NPTMesh, build_npt_mesh
@@ -68,6 +68,10 @@ NPT_PARAMETER_UNITS: Mapping[str, str] = MappingProxyType(
     }
 )  # fmt: skip
 
+#: Sparse LU ordering of the NPT's Newton: on the spoked mesh COLAMD fills 6.5x less than the
+#: minimum degree on A^T + A that suits the ring-shaped pneumatic meshes (0.03 s against 0.47 s
+#: for one factorisation of the coarse tangent).
+ORDERING: Ordering = "COLAMD"
 #: Largest deflection increment of one load-stepping solve [m].
 DEFLECTION_INCREMENT = 2.5e-3
 
@@ -173,7 +177,9 @@ class _NPTSystem:
             return out.residual + state.residual, sp.csr_matrix(out.tangent + state.tangent)
 
         steps = max(1, math.ceil(abs(deflection - d0) / DEFLECTION_INCREMENT))
-        u = load_stepping(system, u0, steps=steps, fixed=self.fixed, tolerance=1e-8)
+        u = load_stepping(
+            system, u0, steps=steps, fixed=self.fixed, tolerance=1e-8, ordering=ORDERING
+        )
         return PressedState(deflection, u, self.contact(deflection).forces(u, nodes))
 
     def radial_stiffness(self, state: PressedState) -> float:
@@ -191,7 +197,9 @@ class _NPTSystem:
         pull = np.zeros(mesh.n_dofs)
         pull[vertical] = state.contact.tangent.diagonal()[vertical]
         free = np.setdiff1d(np.arange(mesh.n_dofs), self.fixed)
-        response = spla.spsolve(sp.csc_matrix(matrix[free][:, free]), pull[free])
+        response = spla.splu(sp.csc_matrix(matrix[free][:, free]), permc_spec=ORDERING).solve(
+            pull[free]
+        )
         return float(pull.sum() - pull[free] @ response)
 
 
