@@ -66,6 +66,13 @@ def require_positive(name: str, value: object, unit: str = "") -> float:
     return number
 
 
+def require_count(name: str, value: object, minimum: int = 1) -> int:
+    """Return ``value`` if it is an integer (not a bool) >= ``minimum``, else raise ValueError."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"{name} = {value!r} must be an integer >= {minimum}")
+    return value
+
+
 def require_non_negative(name: str, value: object, unit: str = "") -> float:
     """Return ``value`` as a float if it is finite and >= 0, else raise ``ValueError``."""
     number = require_finite(name, value, unit)

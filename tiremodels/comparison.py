@@ -46,7 +46,7 @@ import scipy.signal
 from matplotlib.figure import Figure
 
 from tiremodels.data import resolve_tire
-from tiremodels.doe.runner import ExecutorKind, RunStore, Task, run_tasks
+from tiremodels.doe.runner import ExecutorKind, RunStore, Task, canonical_json, run_tasks
 from tiremodels.model import TireModel, registered_models
 from tiremodels.mor.snapshots import SnapshotPlan
 from tiremodels.mor.training import TrainingSpec, ensure_reduction, parse_training
@@ -264,29 +264,18 @@ class ComparisonSpec:
     training: TrainingSpec | None = None
 
     def training_plan(self) -> SnapshotPlan:
-        """The snapshot plan of :attr:`training`, by default over the first road's run.
-
-        On a road with a feature (a cleat) the configurations cover the feature with
-        :data:`tiremodels.study.FEATURE_MARGIN` either side, as in a DOE study.
-        """
-        from tiremodels.study import FEATURE_MARGIN
-
+        """The snapshot plan of :attr:`training`, by default over the first road's run
+        (:meth:`~tiremodels.mor.training.TrainingSpec.plan`)."""
         if self.training is None:
             raise StudyError(f"{self.source}: the study has no [reduction] table")
         road = self.roads[0]
         duration = self.rig.duration if road.duration is None else road.duration
-        start = self.rig.start if road.start is None else road.start
-        distance = self.rig.speed_kph / 3.6 * (self.rig.settle + duration)
-        extent = getattr(_road(road.spec), "feature_extent", None)
-        if extent is not None:
-            start = float(extent[0]) - FEATURE_MARGIN
-            distance = float(extent[1]) - float(extent[0]) + 2.0 * FEATURE_MARGIN
         return self.training.plan(
             road=road.spec,
             speed_kph=self.rig.speed_kph,
             load=self.rig.load,
-            start=start,
-            distance=distance,
+            start=self.rig.start if road.start is None else road.start,
+            distance=self.rig.speed_kph / 3.6 * (self.rig.settle + duration),
             sample_rate=self.rig.sample_rate,
         )
 
@@ -949,10 +938,6 @@ def build_model(
     return model
 
 
-def _canonical(value: Mapping[str, Any]) -> str:
-    return json.dumps(value, sort_keys=True, default=str)
-
-
 @functools.lru_cache(maxsize=8)
 def _base_model(fidelity: str, tire: str, options: str) -> TireModel:
     return build_model(fidelity, tire, json.loads(options))
@@ -964,7 +949,7 @@ def _road(spec: str) -> Road:
 
 
 def _case_model(job: ComparisonRun) -> TireModel:
-    model = _base_model(job.fidelity, job.tire, _canonical(job.model_options))
+    model = _base_model(job.fidelity, job.tire, canonical_json(job.model_options))
     if job.parameters:
         model = model.with_parameters(**job.parameters)
     if job.options:
@@ -1060,7 +1045,7 @@ def comparison_tasks(spec: ComparisonSpec) -> list[Task]:
                 response=spec.response,
             )
             identity = dataclasses.asdict(job) | {"tire": tire_digest}
-            digest = sha256(_canonical(identity).encode()).hexdigest()[:12]
+            digest = sha256(canonical_json(identity).encode()).hexdigest()[:12]
             labels = {
                 "case": case.name,
                 "road": road.name,
@@ -1074,7 +1059,7 @@ def comparison_tasks(spec: ComparisonSpec) -> list[Task]:
 def _preflight(spec: ComparisonSpec) -> None:
     """Build the base model here and check every case's parameter names, before any run."""
     try:
-        model = _base_model(spec.fidelity, spec.tire, _canonical(spec.model_options))
+        model = _base_model(spec.fidelity, spec.tire, canonical_json(spec.model_options))
     except Exception as error:
         raise StudyError(
             f"{spec.source}: model: building {spec.fidelity!r} from "

@@ -45,7 +45,7 @@ from tiremodels.doe.analysis import (
 from tiremodels.doe.design import Design, Factor, NoiseFactor, make_design
 from tiremodels.doe.plots import main_effects_plot, sensitivity_heatmap
 from tiremodels.doe.responses import correlation_response, response_names, spectrum_responses
-from tiremodels.doe.runner import RunStore, Task, run_tasks
+from tiremodels.doe.runner import RunStore, Task, canonical_json, run_tasks
 from tiremodels.model import TireModel, registered_models
 from tiremodels.mor.training import TrainingSpec, ensure_reduction
 from tiremodels.report import Report
@@ -367,10 +367,6 @@ def _base_model(fidelity: str, tire: str, integrator: str, options: str = "{}") 
     return from_tir(tire, **model_options)  # type: ignore[no-any-return]
 
 
-def _options_key(options: Mapping[str, Any]) -> str:
-    return json.dumps(dict(options), sort_keys=True, default=str)
-
-
 @functools.lru_cache(maxsize=32)
 def _road(spec: str) -> Road:
     return parse_road_spec(spec)
@@ -394,7 +390,7 @@ def _reference(
 
 def evaluate(job: Evaluation) -> dict[str, float]:
     """Run one (inner row, outer row, speed): ``model.with_parameters(...).run(rig)`` + response."""
-    model_key = _options_key(job.model_options)
+    model_key = canonical_json(dict(job.model_options))
     base = _base_model(job.fidelity, job.tire, job.integrator, model_key)
     model = base.with_parameters(**job.settings)
     rig = _rig(job)
@@ -432,7 +428,7 @@ def study_tasks(
             options = dict(model_options[tire])
         suffix = ""
         if options:
-            suffix = "-m" + sha256(_options_key(options).encode()).hexdigest()[:8]
+            suffix = "-m" + sha256(canonical_json(options).encode()).hexdigest()[:8]
         for speed in spec.speeds_kph:
             job = Evaluation(
                 fidelity=spec.fidelity,
@@ -723,10 +719,6 @@ def _write_report(
 # ------------------------------------------------------------------------------ entry point
 
 
-#: Road length [m] trained before and after a road feature (about a contact patch).
-FEATURE_MARGIN = 0.15
-
-
 def _train_reductions(
     spec: StudySpec,
     folder: Path,
@@ -735,9 +727,8 @@ def _train_reductions(
     """The model options of every tire with its trained reduction (``[reduction]``), or None.
 
     Each tire of the noise factor gets a reduction trained for the study's first road and
-    load and its lowest speed: over the road feature (a cleat) with :data:`FEATURE_MARGIN`
-    either side, or over the whole run on a road without one; ``[reduction]`` may set the
-    range. The reductions live in ``OUT/reduction/`` and a rerun reuses them.
+    load and its lowest speed (the range: :meth:`~tiremodels.mor.training.TrainingSpec.plan`;
+    ``[reduction]`` may set it). The reductions live in ``OUT/reduction/`` and a rerun reuses them.
     """
     if spec.training is None:
         return None
@@ -749,15 +740,9 @@ def _train_reductions(
         _road(road), speed / 3.6, after=spec.after, start=spec.start, load=load,
         axle=spec.axle, sample_rate=spec.sample_rate,
     )  # fmt: skip
-    start, distance = rig.start, rig.speed * rig.run_duration
-    extent = getattr(_road(road), "feature_extent", None)
-    if extent is not None:
-        # a cleat: the configurations where the tire envelops it, a contact patch either side
-        start = float(extent[0]) - FEATURE_MARGIN
-        distance = float(extent[1]) - float(extent[0]) + 2.0 * FEATURE_MARGIN
     plan = spec.training.plan(
-        road=road, speed_kph=speed, load=load, start=start, distance=distance,
-        sample_rate=spec.sample_rate,
+        road=road, speed_kph=speed, load=load, start=rig.start,
+        distance=rig.speed * rig.run_duration, sample_rate=spec.sample_rate,
     )  # fmt: skip
     options: dict[str, dict[str, Any]] = {}
     for tire in noise["tire"].levels:

@@ -48,6 +48,7 @@ __all__ = [
     "RunRecord",
     "RunStore",
     "Task",
+    "canonical_json",
     "execute_task",
     "records_frame",
     "run_tasks",
@@ -73,6 +74,15 @@ _MAX_STEM = 200  # file names stay well below the usual 255-byte limit
 _MAX_ERROR = 4000  # characters of error text kept in a record
 _TRACEBACK_FRAMES = 5
 _QUIET_SCHEDULER = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
+
+
+def canonical_json(value: object) -> str:
+    """The text a task key or a digest is made from: JSON with sorted keys, ``str`` for the rest.
+
+    Equal mappings give equal text whatever their key order, so a hash of it names what a run
+    (or a trained reduction) depends on.
+    """
+    return json.dumps(value, sort_keys=True, default=str)
 
 
 def _json_default(value: Any) -> Any:

@@ -104,25 +104,6 @@ def mass_orthonormal_basis(
     ValueError
         If the vectors are empty, not finite, of the wrong shape, or all of zero mass norm.
     """
-    if exact is not None:
-        kept = mass_orthonormal_basis(exact, mass, 1e-10).vectors
-        x = np.asarray(vectors, dtype=np.float64)
-        whole = mass_orthonormal_basis(x, mass, tolerance)
-        rest = x - kept @ (kept.T @ np.asarray(cast(Any, mass) @ x))
-        scale = np.sqrt(np.maximum(np.einsum("ij,ij->j", x, np.asarray(cast(Any, mass) @ x)), 0))
-        rest = rest / np.maximum(scale, 1e-300)  # the scaling of the unprojected vectors
-        basis = kept
-        if np.any(np.abs(rest) > 0):
-            cut = tolerance * whole.singular_values[0]
-            projected = _truncated(rest, mass, cut, max_size, relative=False)
-            if projected.size:
-                # re-orthonormalise against the exact part (round-off of the projection)
-                projected = projected - kept @ (kept.T @ np.asarray(cast(Any, mass) @ projected))
-                basis = np.concatenate([kept, projected], axis=1)
-                basis = mass_orthonormal_basis(basis, mass, 1e-12).vectors
-        return ReducedBasis(
-            vectors=basis, singular_values=whole.singular_values, tolerance=float(tolerance)
-        )
     x = np.asarray(vectors, dtype=np.float64)
     if x.ndim != 2 or x.shape[1] == 0:
         raise ValueError(f"vectors has shape {x.shape}, expected (n, m >= 1)")
@@ -138,43 +119,47 @@ def mass_orthonormal_basis(
     keep = norms > 1e-300
     if not np.any(keep):
         raise ValueError("every training vector has zero mass norm")
-    x, norms = x[:, keep], norms[keep]
-    x = x / norms
-    # X = Q R (Euclidean, accurate); B = Q^T M Q = P diag(lam) P^T gives the mass-norm factor
-    # C = diag(sqrt(lam)) P^T, and the SVD of C R = U S W^T the basis Q P lam^(-1/2) U: the
-    # singular values come without squaring the condition number (a Gram-matrix route would
-    # lose everything below sqrt(machine epsilon) of the largest)
-    q, r = np.linalg.qr(x)
-    b = q.T @ np.asarray(m @ q)
-    lam, p = scipy.linalg.eigh(0.5 * (b + b.T))
-    positive = lam > 1e-14 * lam.max()
-    lam, p = lam[positive], p[:, positive]
-    factor = np.sqrt(lam)[:, None] * p.T
-    u, singular, _ = np.linalg.svd(factor @ r, full_matrices=False)
-    count = int(np.sum(singular > tolerance * singular[0]))
-    if max_size is not None:
-        count = min(count, int(max_size))
-    basis = q @ (p / np.sqrt(lam)) @ u[:, :count]
+    x = x[:, keep] / norms[keep]
+    left, u, singular = _mass_svd(x, mass)
+    cut = tolerance * singular[0]
+    if exact is None:
+        basis = left @ u[:, : _count(singular, cut, max_size)]
+        return ReducedBasis(vectors=basis, singular_values=singular, tolerance=float(tolerance))
+    kept = mass_orthonormal_basis(exact, mass, 1e-10).vectors
+    rest = x - kept @ (kept.T @ np.asarray(m @ x))
+    basis = kept
+    if np.any(np.abs(rest) > 0):
+        rest_left, rest_u, rest_singular = _mass_svd(rest, mass)
+        projected = rest_left @ rest_u[:, : _count(rest_singular, cut, max_size)]
+        if projected.size:
+            # re-orthonormalise against the exact part (round-off of the projection)
+            projected = projected - kept @ (kept.T @ np.asarray(m @ projected))
+            basis = np.concatenate([kept, projected], axis=1)
+            basis = mass_orthonormal_basis(basis, mass, 1e-12).vectors
     return ReducedBasis(vectors=basis, singular_values=singular, tolerance=float(tolerance))
 
 
-def _truncated(
-    x: FloatArray, mass: Matrix, cut: float, max_size: int | None, *, relative: bool
-) -> FloatArray:
-    """Mass-orthonormal directions of ``x`` (unscaled columns) with singular value > ``cut``."""
-    m = cast(Any, mass)
+def _count(singular: FloatArray, cut: float, max_size: int | None) -> int:
+    """Number of singular values above ``cut``, at most ``max_size``."""
+    count = int(np.sum(singular > cut))
+    return count if max_size is None else min(count, int(max_size))
+
+
+def _mass_svd(x: FloatArray, mass: Matrix) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The SVD of ``x`` in the mass norm: ``(Q P lam^(-1/2), U, S)``; directions ``Q P lam^-1/2 U``.
+
+    X = Q R (Euclidean, accurate); B = Q^T M Q = P diag(lam) P^T gives the mass-norm factor
+    C = diag(sqrt(lam)) P^T, and the SVD of C R = U S W^T the basis Q P lam^(-1/2) U: the
+    singular values come without squaring the condition number (a Gram-matrix route would lose
+    everything below sqrt(machine epsilon) of the largest).
+    """
     q, r = np.linalg.qr(x)
-    b = q.T @ np.asarray(m @ q)
+    b = q.T @ np.asarray(cast(Any, mass) @ q)
     lam, p = scipy.linalg.eigh(0.5 * (b + b.T))
     positive = lam > 1e-14 * max(float(lam.max()), 1e-300)
     lam, p = lam[positive], p[:, positive]
     if lam.size == 0:
-        return np.zeros((x.shape[0], 0))
+        return np.zeros((x.shape[0], 0)), np.zeros((0, 0)), np.zeros(0)
     factor = np.sqrt(lam)[:, None] * p.T
     u, singular, _ = np.linalg.svd(factor @ r, full_matrices=False)
-    threshold = cut * singular[0] if relative else cut
-    count = int(np.sum(singular > threshold))
-    if max_size is not None:
-        count = min(count, int(max_size))
-    result: FloatArray = q @ (p / np.sqrt(lam)) @ u[:, :count]
-    return result
+    return q @ (p / np.sqrt(lam)), u, singular

@@ -153,21 +153,13 @@ class ReducedFETire(FETire):
         trained = pickle.loads(blob) if blob else None
         base = FETire.from_tir(path)
         if isinstance(trained, FETire):
-            for name in STRUCTURAL_OPTIONS:
-                if name in options:
-                    given = options.pop(name)
-                    if str(given) != str(getattr(trained.options, name)):
-                        raise ReductionMismatchError(
-                            f"{name} = {given!r}, but the reduction {reduction} was trained "
-                            f"with {name} = {getattr(trained.options, name)!r}"
-                        )
             base = base.with_options(
                 **{name: getattr(trained.options, name) for name in STRUCTURAL_OPTIONS}
             )
             base = type(base)(base.properties, dict(trained.parameters), options=base.options)
         if options:
-            base = base.with_options(**options)
-        return cls(base, loaded)
+            base = base.with_options(**options)  # a mesh, rim or cavity unlike the trained one
+        return cls(base, loaded)  # raises ReductionMismatchError
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Self:

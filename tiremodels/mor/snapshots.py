@@ -27,7 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from tiremodels._validation import require_positive
+from tiremodels._validation import require_count, require_positive
 from tiremodels.doe.runner import RunStore, Task, run_tasks
 from tiremodels.fe.solvers import ConvergenceError, eigenmodes
 from tiremodels.fetire.model import FETire
@@ -91,9 +91,7 @@ class SnapshotPlan:
         require_positive("distance", self.distance, "m")
         require_positive("sample_rate", self.sample_rate, "Hz")
         for name in ("count", "modes", "cavity_modes"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} = {value!r} must be an integer >= 1")
+            require_count(name, getattr(self, name))
 
 
 #: Road shifts [m] tried in turn for a configuration whose homotopy fails: the load-stepping

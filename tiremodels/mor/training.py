@@ -13,7 +13,8 @@ Fields of ``[reduction]`` (all optional; the plan defaults to the study's own ro
 
 ``road``, ``speed_kph``, ``load`` [N], ``start`` [m], ``distance`` [m]
     Where the static contact configurations are: by default the study's first road, its speed
-    and load, from the rig's start over the distance the run covers.
+    and load, over the road feature (a cleat) with :data:`FEATURE_MARGIN` either side, or from
+    the rig's start over the distance the run covers on a road without one.
 ``count``, ``modes``, ``cavity_modes``
     Configurations and modes per configuration (:class:`~tiremodels.mor.snapshots.SnapshotPlan`).
 ``basis_tolerance``, ``cavity_tolerance``, ``sampling_tolerance``, ``method``
@@ -23,7 +24,6 @@ Fields of ``[reduction]`` (all optional; the plan defaults to the study's own ro
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -31,11 +31,22 @@ from hashlib import sha256
 from pathlib import Path
 from typing import Any, Literal
 
+from tiremodels._validation import require_count
+from tiremodels.doe.runner import canonical_json
 from tiremodels.mor.reductor import ReductionSettings, train_reduction
 from tiremodels.mor.snapshots import SnapshotPlan
-from tiremodels.road import parse_road_spec
+from tiremodels.road import FlatRoad, parse_road_spec
 
-__all__ = ["TRAINING_KEYS", "TrainingSpec", "ensure_reduction", "parse_training"]
+__all__ = [
+    "FEATURE_MARGIN",
+    "TRAINING_KEYS",
+    "TrainingSpec",
+    "ensure_reduction",
+    "parse_training",
+]
+
+#: Road length [m] trained before and after a road feature (about a contact patch).
+FEATURE_MARGIN = 0.15
 
 #: Keys of a study's ``[reduction]`` table.
 TRAINING_KEYS = (
@@ -93,9 +104,20 @@ class TrainingSpec:
         distance: float,
         sample_rate: float,
     ) -> SnapshotPlan:
-        """The snapshot plan, each field not set here taken from the study's run."""
+        """The snapshot plan, each field not set here taken from the study's run.
+
+        ``start`` and ``distance`` [m] are the run's; on a road with a feature (a cleat) the
+        default range is the feature with :data:`FEATURE_MARGIN` either side instead, where
+        the tire envelops it.
+        """
+        road = self.road if self.road is not None else road
+        seen = parse_road_spec(road)
+        extent = None if isinstance(seen, FlatRoad) else getattr(seen, "feature_extent", None)
+        if extent is not None:  # (a flat road's extent is only a plotting window)
+            start = float(extent[0]) - FEATURE_MARGIN
+            distance = float(extent[1]) - float(extent[0]) + 2.0 * FEATURE_MARGIN
         return SnapshotPlan(
-            road=self.road if self.road is not None else road,
+            road=road,
             speed=(self.speed_kph if self.speed_kph is not None else speed_kph) / 3.6,
             load=self.load if self.load is not None else load,
             start=self.start if self.start is not None else start,
@@ -136,8 +158,7 @@ def parse_training(table: Mapping[str, Any], source: str) -> TrainingSpec:
                 except ValueError as error:
                     raise ValueError(f"{where}: {error}") from error
         elif field.name in ("count", "modes", "cavity_modes"):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{where} must be an integer >= 1")
+            require_count(f"{source}: reduction.{field.name}", value)
         else:
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ValueError(f"{where} must be a number")
@@ -151,10 +172,6 @@ def parse_training(table: Mapping[str, Any], source: str) -> TrainingSpec:
     except ValueError as error:
         raise ValueError(f"{source}: reduction: {error}") from error
     return spec
-
-
-def _canonical(value: object) -> str:
-    return json.dumps(value, sort_keys=True, default=str)
 
 
 def ensure_reduction(
@@ -198,7 +215,7 @@ def ensure_reduction(
         "plan": dataclasses.asdict(plan),
         "settings": dataclasses.asdict(settings),
     }
-    digest = sha256(_canonical(identity).encode()).hexdigest()[:12]
+    digest = sha256(canonical_json(identity).encode()).hexdigest()[:12]
     target = Path(folder) / f"{Path(tire).stem}-{digest}"
     saved = target / "reduction.npz"
     if saved.is_file():

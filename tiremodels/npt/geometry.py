@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from tiremodels._validation import require_positive
+from tiremodels._validation import require_count, require_positive
 from tiremodels.fe.mesh import Mesh
 
 __all__ = ["NPT_MESH_DENSITIES", "NPTGeometry", "NPTMesh", "NPTMeshDensity", "build_npt_mesh"]
@@ -101,9 +101,7 @@ class NPTGeometry:
             "shear_band_thickness", "membrane_separation", "tread_thickness",
         ):  # fmt: skip
             require_positive(name, getattr(self, name), "m")
-        count = self.spoke_pairs
-        if isinstance(count, bool) or not isinstance(count, int) or count < 3:
-            raise ValueError(f"spoke_pairs = {count!r} must be an integer >= 3")
+        require_count("spoke_pairs", self.spoke_pairs, 3)
         if not 0.0 <= self.spoke_bow < 0.3:
             raise ValueError(f"spoke_bow = {self.spoke_bow} must be in [0, 0.3) (sagitta/length)")
         if not 0.0 < self.pair_spacing < 1.0:
@@ -212,9 +210,7 @@ class NPTMeshDensity:
         require_positive("band_spacing", self.band_spacing, "m")
         require_positive("ring_spacing", self.ring_spacing, "m")
         for name in ("spoke_elements", "ring_layers", "band_layers", "tread_layers"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} = {value!r} must be an integer >= 1")
+            require_count(name, getattr(self, name))
         layers = self.spoke_layers
         if isinstance(layers, bool) or not isinstance(layers, int) or layers < 2 or layers % 2:
             raise ValueError(f"spoke_layers = {layers!r} must be an even integer >= 2")

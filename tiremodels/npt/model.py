@@ -364,6 +364,8 @@ class NPTTire(TireModel):
         system = self.system
         rows, pressure_rows = [], []
         state: PressedState | None = None
+        tributary = system.contact(0.0).tributary(system.npt.mesh.nodes)  # reference lengths
+        land = system.width * system.coverage
         for index, target in enumerate(rig.targets):
             if state is not None and (
                 (rig.controlled == "deflection" and target < state.deflection)
@@ -389,8 +391,6 @@ class NPTTire(TireModel):
                     "camber": 0.0,
                 }
             )
-            tributary = system.contact(state.deflection).tributary(system.npt.mesh.nodes)
-            land = system.width * system.coverage
             pressure_rows += [
                 {"point": index, "x": float(xi), "pressure": float(fi / (ti * land))}
                 for xi, fi, ti in zip(x, forces, tributary, strict=True)
