@@ -1,4 +1,4 @@
-"""Speed of the non-pneumatic tire: a 10-point footprint curve (issue 7's target: under 60 s).
+"""Speed of the non-pneumatic tire: footprint curve (target under 60 s), slip sweep (under 5 min).
 
 In one process, on one mesh of the default X-Tweel UTV (``--mesh``, default ``coarse``):
 
@@ -9,11 +9,13 @@ In one process, on one mesh of the default X-Tweel UTV (``--mesh``, default ``co
    built model (each point continues from the previous one; the radial stiffness from the
    linearised press), its wall time, per point, and as a multiple of the baseline LU.
 
-The machines are shared and noisy: the ``x LU`` ratio is the number to compare between runs; the
-absolute time is printed against the issue's 60 s target for 2 cores. The slip sweep (the
-issue's second target, 21 points under 5 minutes) is not implemented yet.
+4. with ``--sweep N`` (N >= 2): ``SlipSweep`` at 10 km/h and 20 mm over N slip ratios from -20 to
+   +20 % (the issue asks for 21), free rolling included, its wall time, per point and in LUs.
 
-    python benchmarks/npt.py [--mesh coarse|medium] [--points N] [--repeat N]
+The machines are shared and noisy: the ``x LU`` ratio is the number to compare between runs; the
+absolute time is printed against the issue's targets for 2 cores (60 s, 5 min).
+
+    python benchmarks/npt.py [--mesh coarse|medium] [--points N] [--repeat N] [--sweep N]
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from tiremodels.npt import NPTTire
-from tiremodels.rigs import StaticLoad, StaticLoadResult
+from tiremodels.rigs import SlipSweep, StaticLoad, StaticLoadResult
 
 TARGET = 60.0  # s, issue 7: a 10-point footprint curve on 2 cores
+SWEEP_TARGET = 300.0  # s, issue 7: a 21-point slip sweep on 2 cores
 
 
 def main() -> None:
@@ -36,6 +39,7 @@ def main() -> None:
     parser.add_argument("--mesh", default="coarse", choices=("coarse", "medium"))
     parser.add_argument("--points", type=int, default=10)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--sweep", type=int, default=0, help="slip-sweep points (0: skip)")
     args = parser.parse_args()
 
     clock = time.perf_counter()
@@ -68,6 +72,18 @@ def main() -> None:
           f"({wall / args.points:.2f} s a point, = {wall / best:.0f} LU); "
           f"target {TARGET:.0f} s: {'met' if wall < TARGET else 'NOT met'}")  # fmt: skip
     print(curve[["deflection", "Fz", "radial_stiffness", "contact_length"]].to_string(index=False))
+
+    if args.sweep >= 2:
+        ratios = tuple(float(k) for k in np.round(np.linspace(-0.2, 0.2, args.sweep), 6))
+        rig = SlipSweep(speed=10.0 / 3.6, deflection=0.02, slip_ratios=ratios)
+        clock = time.perf_counter()
+        sweep = NPTTire(mesh=args.mesh).run(rig)
+        wall = time.perf_counter() - clock
+        print(f"slip sweep, {args.sweep} points -20..+20 % at 20 mm: {wall:.1f} s "
+              f"({wall / args.sweep:.1f} s a point, = {wall / best:.0f} LU, "
+              f"{sweep.info['rolling_steps']} rolling increments); target "
+              f"{SWEEP_TARGET:.0f} s: {'met' if wall < SWEEP_TARGET else 'NOT met'}")  # fmt: skip
+        print(sweep.table.to_string(index=False))  # type: ignore[attr-defined]
 
 
 if __name__ == "__main__":

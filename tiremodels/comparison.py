@@ -398,21 +398,19 @@ def _check_model_options(
             raise _fail(source, "model", str(error)) from error
         return
     from_tir = getattr(cls, "from_tir", None)
-    if from_tir is None:
-        raise _fail(
-            source,
-            "study.fidelity",
-            f"= {fidelity!r}: {cls.__name__} has no "
-            "from_tir(path, **options), so it cannot be built from a .tir file",
-        )
-    allowed_names = _keyword_names(from_tir, skip=1)
+    # a model built from a tire file takes from_tir's options; one that is not (the NPT), the
+    # keyword options of its constructor after the parameters
+    builder, label = (from_tir, "from_tir") if from_tir is not None else (cls, "")
+    allowed_names = _keyword_names(builder, skip=1)
+    if from_tir is None and allowed_names is not None:
+        allowed_names -= {"parameters"}
     if allowed_names is not None:
         for key in options:
             if key not in allowed_names:
                 raise _fail(
                     source,
                     f"model.{key}",
-                    f"unknown option of {cls.__name__}.from_tir; "
+                    f"unknown option of {cls.__name__}{'.' + label if label else ''}; "
                     f"allowed: {', '.join(sorted(allowed_names)) or 'none'}",
                 )
 

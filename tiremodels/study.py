@@ -44,7 +44,13 @@ from tiremodels.doe.analysis import (
 )
 from tiremodels.doe.design import Design, Factor, NoiseFactor, make_design
 from tiremodels.doe.plots import main_effects_plot, sensitivity_heatmap
-from tiremodels.doe.responses import correlation_response, response_names, spectrum_responses
+from tiremodels.doe.responses import (
+    FOOTPRINT_RESPONSES,
+    correlation_response,
+    footprint_responses,
+    response_names,
+    spectrum_responses,
+)
 from tiremodels.doe.runner import RunStore, Task, canonical_json, run_tasks
 from tiremodels.model import TireModel, registered_models
 from tiremodels.mor.training import TrainingSpec, ensure_reduction
@@ -131,6 +137,8 @@ class StudySpec:
     model_options: Mapping[str, Any] = field(default_factory=dict)
     #: How the reduction of a reduced model is trained (``[reduction]``, fidelity ``fe-mem``).
     training: TrainingSpec | None = None
+    #: Held deflection [m] of a footprint study (``[rig] deflection``; None: the load noise).
+    deflection: float | None = None
 
     def design(self) -> Design:
         """The inner x outer design of this study."""
@@ -243,7 +251,27 @@ def _doe_study(data: Mapping[str, Any], study: Mapping[str, Any], file: Path) ->
                     raise _fail(source, "noise.road", str(error)) from error
         labels = tuple(Path(v).stem if name == "tire" else str(v) for v in values)
         noise.append(NoiseFactor(name=name, levels=tuple(values), labels=labels))
+    response = _get(data, "response", source, dict)
+    kind = _get(response, "kind", f"{source} [response]", str)
+    if kind not in ("correlation", "spectrum", "footprint"):
+        raise _fail(
+            source, "response.kind", f"= {kind!r} must be 'correlation', 'spectrum' or 'footprint'"
+        )
     names = {factor.name for factor in noise}
+    buildable = hasattr(models[fidelity], "from_tir")
+    if kind == "footprint":
+        # a press and a free roll on a flat road: the road is implied; a model that is not
+        # built from a tire file (the NPT) takes no tire
+        if "road" in names:
+            raise _fail(source, "noise.road", "a footprint study runs on a flat road: drop it")
+        noise.append(NoiseFactor(name="road", levels=("flat",), labels=("flat",)))
+        if not buildable:
+            if "tire" in names:
+                raise _fail(
+                    source, "noise.tire", f"fidelity {fidelity!r} is not built from a tire file"
+                )
+            noise.append(NoiseFactor(name="tire", levels=("",), labels=("default",)))
+        names = {factor.name for factor in noise}
     if not {"tire", "road", "load"} <= names:
         raise _fail(source, "noise", "must give tire, road and load (lists of one or more)")
 
@@ -261,11 +289,25 @@ def _doe_study(data: Mapping[str, Any], study: Mapping[str, Any], file: Path) ->
     if axle not in ("fixed", "free"):
         raise _fail(source, "rig.axle", f"= {axle!r} must be 'fixed' or 'free'")
 
-    response = _get(data, "response", source, dict)
-    kind = _get(response, "kind", f"{source} [response]", str)
-    if kind not in ("correlation", "spectrum"):
-        raise _fail(source, "response.kind", f"= {kind!r} must be 'correlation' or 'spectrum'")
     options = {k: v for k, v in response.items() if k != "kind"}
+    deflection = rig.get("deflection")
+    if kind == "footprint":
+        wanted = options.get("responses", ["radial_stiffness", "contact_area"])
+        if (
+            not isinstance(wanted, list)
+            or not wanted
+            or any(name not in FOOTPRINT_RESPONSES for name in wanted)
+        ):
+            raise _fail(
+                source, "response.responses",
+                f"= {wanted!r} must be a list of {list(FOOTPRINT_RESPONSES)}",
+            )  # fmt: skip
+        if deflection is not None and not (
+            isinstance(deflection, int | float) and 0.0 < deflection < 0.2
+        ):
+            raise _fail(source, "rig.deflection", f"= {deflection!r} must be in (0, 0.2) m")
+    elif deflection is not None:
+        raise _fail(source, "rig.deflection", "is for footprint studies only")
 
     findings = tuple(
         PaperFinding(
@@ -312,6 +354,7 @@ def _doe_study(data: Mapping[str, Any], study: Mapping[str, Any], file: Path) ->
         source=source,
         model_options=dict(model_options),
         training=training,
+        deflection=None if deflection is None else float(deflection),
     )
 
 
@@ -347,15 +390,19 @@ class Evaluation:
     response_options: Mapping[str, Any]
     #: ``from_tir`` options of the base model (with the reduction's path for ``fe-mem``).
     model_options: Mapping[str, Any] = field(default_factory=dict)
+    #: Held deflection [m] of a footprint run (None: press to ``load``).
+    deflection: float | None = None
 
 
 @functools.lru_cache(maxsize=16)
 def _base_model(fidelity: str, tire: str, integrator: str, options: str = "{}") -> TireModel:
     cls = registered_models()[fidelity]
     from_tir = getattr(cls, "from_tir", None)
-    if from_tir is None:
-        raise StudyError(f"fidelity {fidelity!r} cannot be built from a .tir file yet")
     model_options = json.loads(options)
+    if from_tir is None:
+        if tire:
+            raise StudyError(f"fidelity {fidelity!r} is not built from a tire file ({tire})")
+        return cls(**model_options)  # the model's own defaults (the NPT)
     if fidelity == "rigid-ring":
         from tiremodels.rigidring import SolverOptions
 
@@ -393,6 +440,14 @@ def evaluate(job: Evaluation) -> dict[str, float]:
     model_key = canonical_json(dict(job.model_options))
     base = _base_model(job.fidelity, job.tire, job.integrator, model_key)
     model = base.with_parameters(**job.settings)
+    if job.response == "footprint":
+        return footprint_responses(
+            model,
+            list(job.response_options.get("responses", ("radial_stiffness", "contact_area"))),
+            load=None if job.deflection is not None else job.load,
+            deflection=job.deflection,
+            speed=job.speed_kph / 3.6,
+        )
     rig = _rig(job)
     result = model.run(rig)
     assert isinstance(result, RoadRunResult)
@@ -445,13 +500,14 @@ def study_tasks(
                 response=spec.response,
                 response_options=dict(spec.response_options),
                 model_options=options,
+                deflection=spec.deflection,
             )
             labels = {
                 "run": run.index + 1,
                 "inner_row": run.inner_row + 1,
                 "outer_row": run.outer_row + 1,
                 "speed_kph": speed,
-                "tire": Path(str(run.noise["tire"])).stem,
+                "tire": Path(str(run.noise["tire"])).stem or "default",
                 "road": str(run.noise["road"]).split(":")[0],
                 "load": float(run.noise["load"]),
             }

@@ -7,7 +7,7 @@ import pytest
 
 from tiremodels.model import UnsupportedRigError
 from tiremodels.npt import NPTTire
-from tiremodels.rigs import FreeRolling, StaticLoad, StaticLoadResult
+from tiremodels.rigs import Modal, StaticLoad, StaticLoadResult
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +77,6 @@ def test_a_load_controlled_press_finds_its_load_and_thinner_spokes_are_softer(
     assert softer["deflection"].iloc[0] > nominal["deflection"].iloc[0]
 
 
-def test_rolling_rigs_are_not_supported_yet(tire: NPTTire) -> None:
-    with pytest.raises(UnsupportedRigError):
-        tire.run(FreeRolling(speed=2.78, load=3000.0))
+def test_road_runs_and_modes_are_not_supported(tire: NPTTire) -> None:
+    with pytest.raises(UnsupportedRigError, match="SlipSweep"):
+        tire.run(Modal(max_frequency=100.0))

@@ -11,6 +11,11 @@ ends near rest, ``docs/theory/signals.md``) and zero-padded; in the band ``[f_mi
 width (one-sided, from the crossing above the peak, when a heavily damped spectrum has none below
 it). The impact itself has a broadband spectrum with no half-power width; the ringing after it
 is what carries the tire's frequencies and damping.
+
+Footprint responses (``kind = "footprint"``, any model with ``StaticLoad`` and, for the rolling
+radius, ``FreeRolling``): the static press at the run's deflection or load gives
+``radial_stiffness`` [N/m], ``contact_length`` [m], ``contact_area`` [m^2] and ``Fz`` [N]; free
+rolling at the pressed deflection gives ``effective_rolling_radius`` [m].
 """
 
 from __future__ import annotations
@@ -19,7 +24,14 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from tiremodels.rigs import RoadRunResult
+from tiremodels.model import TireModel
+from tiremodels.rigs import (
+    FreeRolling,
+    FreeRollingResult,
+    RoadRunResult,
+    StaticLoad,
+    StaticLoadResult,
+)
 from tiremodels.signals import (
     Peak,
     SignalError,
@@ -30,7 +42,13 @@ from tiremodels.signals import (
     half_power_damping,
 )
 
-__all__ = ["SPECTRUM_METRICS", "correlation_response", "spectrum_responses"]
+__all__ = [
+    "FOOTPRINT_RESPONSES",
+    "SPECTRUM_METRICS",
+    "correlation_response",
+    "footprint_responses",
+    "spectrum_responses",
+]
 
 SPECTRUM_METRICS: tuple[str, ...] = ("peak_amplitude", "peak_frequency", "damping_ratio")
 PADDING = 8
@@ -130,8 +148,71 @@ def _free_ringing_start(result: RoadRunResult) -> int:
     return int(indices[-1] + 1) if len(indices) else 0
 
 
+#: Footprint responses and their units; ``effective_rolling_radius`` needs a rolling run.
+FOOTPRINT_RESPONSES: Mapping[str, str] = {
+    "Fz": "N",
+    "radial_stiffness": "N/m",
+    "contact_length": "m",
+    "contact_area": "m^2",
+    "effective_rolling_radius": "m",
+}
+
+
+def footprint_responses(
+    model: TireModel,
+    names: Sequence[str],
+    *,
+    load: float | None = None,
+    deflection: float | None = None,
+    speed: float = 10.0 / 3.6,
+) -> dict[str, float]:
+    """Static press (and free rolling) responses of ``model`` at a load [N] or deflection [m].
+
+    Parameters
+    ----------
+    model : TireModel
+        Any model answering ``StaticLoad`` (and ``FreeRolling`` for the rolling radius).
+    names : sequence of str
+        Responses wanted, from :data:`FOOTPRINT_RESPONSES`.
+    load, deflection : float, optional
+        The operating point: give one. The free rolling holds the pressed deflection.
+    speed : float
+        Free-rolling speed [m/s].
+    """
+    unknown = [name for name in names if name not in FOOTPRINT_RESPONSES]
+    if unknown:
+        raise KeyError(
+            f"unknown footprint response(s) {unknown}; known: {list(FOOTPRINT_RESPONSES)}"
+        )
+    if (load is None) == (deflection is None):
+        raise ValueError("give exactly one of load and deflection")
+    if deflection is not None:
+        rig = StaticLoad(deflections=(deflection,))
+    else:
+        assert load is not None
+        rig = StaticLoad(loads=(load,))
+    static = model.run(rig)
+    assert isinstance(static, StaticLoadResult)
+    row = static.curve.iloc[0]
+    values: dict[str, float] = {}
+    for name in names:
+        if name == "effective_rolling_radius":
+            rolling = model.run(FreeRolling(speed=speed, deflection=float(row["deflection"])))
+            assert isinstance(rolling, FreeRollingResult)
+            values[name] = rolling.effective_rolling_radius
+        elif name not in static.curve.columns:
+            raise KeyError(f"{model.describe()} does not report {name!r} in its static curve")
+        else:
+            values[name] = float(row[name])
+    return values
+
+
 def response_names(kind: str, options: Mapping[str, object]) -> list[str]:
     """The names a response kind produces with these options."""
+    if kind == "footprint":
+        wanted = options.get("responses", ("radial_stiffness", "contact_area"))
+        assert isinstance(wanted, Sequence)
+        return [str(name) for name in wanted]
     if kind == "correlation":
         return [f"{options.get('signal', 'contact_normal_force')}_correlation"]
     signals = options.get("signals", ("Fx", "Fz"))

@@ -675,6 +675,10 @@ class RoadContact:
 
         return self._state(n_dofs, residual, tangent, velocity_tangent, gaps, normal, friction)
 
+    def penalty_slope(self, gaps: ArrayLike) -> FloatArray:
+        """Slope ``phi'``: ``d f_n / d(-g)`` per node stiffness [-] at ``gaps`` [m]."""
+        return self._penalty(np.asarray(gaps, dtype=np.float64))[1]
+
     def _penalty(self, gaps: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Effective penetration ``phi(-g)`` [m] and its slope ``phi'`` [-] of the penalty law.
 

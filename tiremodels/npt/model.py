@@ -6,18 +6,20 @@ moduli of the paper's linear-elastic polyurethane), two nylon reinforcement laye
 the neo-Hookean tread as an equivalent layer, a rigid hub and penalty contact with a flat road.
 The hub is displacement controlled: the road is raised by the deflection while the hub is held.
 
-So far the model answers :class:`~tiremodels.rigs.StaticLoad` (force, radial stiffness, contact
-length, area and pressure against deflection); the rolling rigs raise
-:class:`~tiremodels.model.UnsupportedRigError` until the steady-rolling formulation lands
-(issue 7). The static press is frictionless: with the hub centred above a flat road and the
-mesh symmetric about the bottom, friction carries no load in a vertical press. Theory:
-``docs/theory/npt.md``.
+The model answers :class:`~tiremodels.rigs.StaticLoad` (force, radial stiffness, contact length,
+area and pressure against deflection), :class:`~tiremodels.rigs.FreeRolling` and
+:class:`~tiremodels.rigs.SlipSweep`. The static press is frictionless: with the hub centred
+above a flat road and the mesh symmetric about the bottom, friction carries no load in a
+vertical press. Rolling is quasi-static in the Lagrangian frame, with Coulomb friction and the
+pitch-periodic steady cycle (:mod:`tiremodels.npt.rolling`); the deflection is held while the
+wheel rolls, as in the paper. Theory: ``docs/theory/npt.md``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import logging
 import math
 from collections.abc import Mapping
 from types import MappingProxyType
@@ -36,11 +38,23 @@ from tiremodels.fe.solvers import Ordering, load_stepping
 from tiremodels.fetire.model import UnsupportedRigSettingError
 from tiremodels.model import TireModel, check_parameter_values, register_model
 from tiremodels.npt.geometry import NPT_MESH_DENSITIES, NPTGeometry, NPTMesh, build_npt_mesh
+from tiremodels.npt.rolling import RollingCycle, RollingProblem, RollingSettings, RollingState
 from tiremodels.properties import Dimensions, TireProperties
-from tiremodels.rigs import Rig, RigResult, StaticLoad, StaticLoadResult
+from tiremodels.rigs import (
+    FreeRolling,
+    FreeRollingResult,
+    Rig,
+    RigResult,
+    SlipSweep,
+    SlipSweepResult,
+    StaticLoad,
+    StaticLoadResult,
+)
 from tiremodels.road import FlatRoad
 
 __all__ = ["NPT_PARAMETER_UNITS", "NPTTire", "default_npt_parameters"]
+
+logger = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 
@@ -57,6 +71,7 @@ NPT_PARAMETER_UNITS: Mapping[str, str] = MappingProxyType(
         "polyurethane_modulus": "Pa",
         "polyurethane_poisson_ratio": "-",
         "polyurethane_density": "kg/m^3",
+        "shear_layer_modulus": "Pa",
         "tread_shear_modulus": "Pa",
         "tread_bulk_modulus": "Pa",
         "tread_density": "kg/m^3",
@@ -65,6 +80,7 @@ NPT_PARAMETER_UNITS: Mapping[str, str] = MappingProxyType(
         "cord_spacing": "m",
         "friction": "-",
         "contact_penalty": "Pa/m",
+        "tangential_penalty": "Pa/m",
     }
 )  # fmt: skip
 
@@ -72,6 +88,11 @@ NPT_PARAMETER_UNITS: Mapping[str, str] = MappingProxyType(
 #: minimum degree on A^T + A that suits the ring-shaped pneumatic meshes (0.03 s against 0.47 s
 #: for one factorisation of the coarse tangent).
 ORDERING: Ordering = "COLAMD"
+#: Most rolling runs of the free-rolling secant after the first.
+FREE_ROLLING_EVALUATIONS = 8
+#: Slip stiffness [N per unit slip] per newton of load for the free-rolling search's second
+#: point (the coarse wheel's is about 27 F_z at 20 mm).
+INITIAL_SLIP_STIFFNESS = 30.0
 #: Largest deflection increment of one load-stepping solve [m].
 DEFLECTION_INCREMENT = 2.5e-3
 
@@ -79,9 +100,11 @@ DEFLECTION_INCREMENT = 2.5e-3
 def default_npt_parameters(geometry: NPTGeometry | None = None) -> dict[str, float]:
     """The X-Tweel UTV's parameters [SI]: the paper's Table 2 materials, chosen dimensions.
 
-    Polyurethane E = 62 MPa, nu = 0.48; tread neo-Hookean C10 = 0.833 MPa (mu = 2 C10),
-    D1 = 0.0437 1/MPa (K = 2 / D1 = 45.8 MPa); nylon E = 3500 MPa, 1.5 mm^2 a cord every 1.33 mm;
-    friction 0.8 (seeds/002, Table 2 and section 3; REFERENCE section 5).
+    Polyurethane E = 62 MPa, nu = 0.48 (the shear layer between the cords is the same
+    polyurethane, with its own modulus ``shear_layer_modulus`` for studies); tread neo-Hookean
+    C10 = 0.833 MPa (mu = 2 C10), D1 = 0.0437 1/MPa (K = 2 / D1 = 45.8 MPa); nylon E = 3500 MPa,
+    1.5 mm^2 a cord every 1.33 mm; friction 0.8 (seeds/002, Table 2 and section 3; REFERENCE
+    section 5).
     """
     g = geometry or NPTGeometry()
     values = {name: float(getattr(g, name)) for name in GEOMETRY_PARAMETERS}
@@ -89,6 +112,7 @@ def default_npt_parameters(geometry: NPTGeometry | None = None) -> dict[str, flo
         "polyurethane_modulus": 62.0e6,
         "polyurethane_poisson_ratio": 0.48,
         "polyurethane_density": 1200.0,  # chosen: a cast polyurethane
+        "shear_layer_modulus": 62.0e6,  # the paper's polyurethane; a DOE factor of its own
         "tread_shear_modulus": 2.0 * 0.833e6,
         "tread_bulk_modulus": 2.0 / 0.0437e-6,
         "tread_density": 1100.0,  # chosen: a filled rubber
@@ -97,6 +121,7 @@ def default_npt_parameters(geometry: NPTGeometry | None = None) -> dict[str, flo
         "cord_spacing": 1.33e-3,
         "friction": 0.8,
         "contact_penalty": 1.0e10,  # chosen: 0.06 mm of penetration at 0.65 MPa
+        "tangential_penalty": 1.0e9,  # chosen: 0.5 mm of elastic slip at mu p = 0.52 MPa
     }
     return values
 
@@ -128,9 +153,14 @@ class _NPTSystem:
             c * values["tread_shear_modulus"], c * values["tread_bulk_modulus"],
             c * values["tread_density"],
         )  # fmt: skip
+        G_layer = values["shear_layer_modulus"] / (2.0 * (1.0 + nu))
+        shear_layer = NeoHookean(
+            G_layer, values["shear_layer_modulus"] / (3.0 * (1.0 - 2.0 * nu)),
+            values["polyurethane_density"],
+        )  # fmt: skip
         cords = values["cord_modulus"] * values["cord_area"] / values["cord_spacing"] * b
         solids = {
-            "inner_ring": polyurethane, "spokes": polyurethane, "shear_band": polyurethane,
+            "inner_ring": polyurethane, "spokes": polyurethane, "shear_band": shear_layer,
             "tread": tread,
         }  # fmt: skip
         groups = [
@@ -149,6 +179,8 @@ class _NPTSystem:
         )
         self.fixed = mesh.dofs(mesh.node_sets["hub"])
         self.penalty = values["contact_penalty"]
+        self.friction = values["friction"]
+        self.tangential_penalty = values["tangential_penalty"]
         self.width = b
         self.coverage = c
 
@@ -181,6 +213,22 @@ class _NPTSystem:
             system, u0, steps=steps, fixed=self.fixed, tolerance=1e-8, ordering=ORDERING
         )
         return PressedState(deflection, u, self.contact(deflection).forces(u, nodes))
+
+    def rolling_problem(self, deflection: float, settings: RollingSettings) -> RollingProblem:
+        """Quasi-static rolling at ``deflection`` [m] (a :class:`~.rolling.RollingProblem`)."""
+        mesh = self.npt.mesh
+        return RollingProblem(
+            self.assembler,
+            mesh.nodes,
+            np.asarray(mesh.node_sets["tread_surface"]),
+            np.asarray(mesh.node_sets["hub"]),
+            self.contact(deflection),
+            friction=self.friction,
+            tangential_penalty=self.tangential_penalty,
+            pitch=self.npt.geometry.pitch,
+            settings=settings,
+            ordering=ORDERING,
+        )
 
     def radial_stiffness(self, state: PressedState) -> float:
         """Tangent ``dFz / d(deflection)`` [N/m] at a pressed state, from the linearised press.
@@ -215,6 +263,9 @@ class NPTTire(TireModel):
         Number of spoke pairs (a structural option, not a parameter).
     mesh : str
         Mesh density: ``"coarse"`` or ``"medium"`` (:data:`~tiremodels.npt.NPT_MESH_DENSITIES`).
+    rolling : RollingSettings or Mapping, optional
+        Step size and convergence of the rolling rigs (default
+        :class:`~tiremodels.npt.rolling.RollingSettings`; a mapping gives its fields).
 
     Examples
     --------
@@ -226,7 +277,7 @@ class NPTTire(TireModel):
     """
 
     fidelity: ClassVar[str] = "npt"
-    supported_rigs: ClassVar[tuple[type[Rig], ...]] = (StaticLoad,)
+    supported_rigs: ClassVar[tuple[type[Rig], ...]] = (StaticLoad, FreeRolling, SlipSweep)
 
     def __init__(
         self,
@@ -234,6 +285,7 @@ class NPTTire(TireModel):
         *,
         spoke_pairs: int = 24,
         mesh: str = "coarse",
+        rolling: RollingSettings | Mapping[str, float] | None = None,
     ) -> None:
         if mesh not in NPT_MESH_DENSITIES:
             raise ValueError(f"mesh = {mesh!r} must be one of {sorted(NPT_MESH_DENSITIES)}")
@@ -243,6 +295,21 @@ class NPTTire(TireModel):
             spoke_pairs=spoke_pairs, **{name: values[name] for name in GEOMETRY_PARAMETERS}
         )
         self.mesh_name = mesh
+        if isinstance(rolling, Mapping):  # from a study file's [model] table
+            known = {f.name for f in dataclasses.fields(RollingSettings)}
+            unknown = sorted(set(rolling) - known)
+            if unknown:
+                raise ValueError(f"rolling: unknown setting(s) {unknown}; known: {sorted(known)}")
+            rolling = RollingSettings(**rolling)  # type: ignore[arg-type]
+        if rolling is not None and not isinstance(rolling, RollingSettings):
+            raise ValueError(
+                f"rolling = {rolling!r} must be a RollingSettings or a table of its fields"
+            )
+        self.rolling = rolling or RollingSettings()
+        self._free_rolling_cache: dict[
+            tuple[float | None, float | None],
+            tuple[RollingCycle, PressedState, RollingProblem, float],
+        ] = {}
         self._values = MappingProxyType(dict(values))
         g = self.geometry
         self.properties = TireProperties(
@@ -255,8 +322,12 @@ class NPTTire(TireModel):
 
     @classmethod
     def example(cls) -> Self:
-        """The default X-Tweel UTV on the coarse mesh."""
-        return cls()
+        """The default X-Tweel UTV on the coarse mesh, rolling to a loose steady tolerance.
+
+        The rolling rigs stop when the longitudinal force is estimated within 2 % of the load of
+        its steady limit (the default settings: 0.5 %), for quick checks.
+        """
+        return cls(rolling=RollingSettings(drift_tolerance=0.02))
 
     @property
     def parameters(self) -> Mapping[str, float]:
@@ -266,7 +337,9 @@ class NPTTire(TireModel):
     def with_parameters(self, **values: float) -> Self:
         """A new model with some parameters changed (this one is unchanged)."""
         merged = check_parameter_values(type(self).__name__, self._values, values)
-        return type(self)(merged, spoke_pairs=self.geometry.spoke_pairs, mesh=self.mesh_name)
+        return type(self)(
+            merged, spoke_pairs=self.geometry.spoke_pairs, mesh=self.mesh_name, rolling=self.rolling
+        )
 
     def describe(self) -> str:
         """One line: the model and its mesh."""
@@ -283,6 +356,10 @@ class NPTTire(TireModel):
     def _run(self, rig: Rig) -> RigResult:
         if isinstance(rig, StaticLoad):
             return self._static_load(rig)
+        if isinstance(rig, FreeRolling):
+            return self._free_rolling(rig)
+        if isinstance(rig, SlipSweep):
+            return self._slip_sweep(rig)
         raise AssertionError("supports() guards this")
 
     # ------------------------------------------------------------------ static load
@@ -408,6 +485,144 @@ class NPTTire(TireModel):
                 "pressure": "node force over tributary length x tread width x coverage: the "
                 "pressure on the blocks",
                 "deflection": "road raised above the unloaded tread bottom, hub held",
+            },
+        )
+
+    # ------------------------------------------------------------------ rolling
+
+    def _rolling_start(
+        self, load: float | None, deflection: float | None
+    ) -> tuple[RollingProblem, RollingState, PressedState, float]:
+        """The press the wheel rolls at, its rolling problem, start state and wind-up stiffness."""
+        pressed = self._press_to_load(load, None) if load is not None else None
+        if pressed is None:
+            assert deflection is not None
+            pressed = self.press(deflection)
+        problem = self.system.rolling_problem(pressed.deflection, self.rolling)
+        start = problem.start(pressed.u)
+        return problem, start, pressed, problem.wind_stiffness(start)
+
+    def free_rolling_cycle(
+        self, load: float | None = None, deflection: float | None = None
+    ) -> tuple[RollingCycle, PressedState, RollingProblem, float]:
+        """The free-rolling cycle (``F_x = 0``) at a load [N] or a held deflection [m].
+
+        A secant search on ``rho = V / Omega`` [m], started at ``R - delta / 3`` and, for the
+        second point, the first one moved by ``F_x / (30 F_z)`` times ``rho`` (a slip stiffness
+        of 30 ``F_z`` per unit slip, the order of the wheel's, measured), each rolling run
+        continued from the last. Converged when ``|F_x|`` is below the drift tolerance. The
+        result is kept on the model (rolling is quasi-static, so it holds for every speed).
+
+        Returns
+        -------
+        tuple
+            The steady cycle, the static press, the rolling problem and the wind-up stiffness
+            [N/rad].
+        """
+        key = (load, deflection)
+        if key in self._free_rolling_cache:  # quasi-static: the same for every speed
+            return self._free_rolling_cache[key]
+        problem, state, pressed, wind = self._rolling_start(load, deflection)
+        static_force = _force(pressed)
+        tolerance = 2.0 * self.rolling.drift_tolerance * static_force
+        rho = self.geometry.outer_radius - pressed.deflection / 3.0
+        cycle = problem.steady(state, rho, wind, static_force)
+        points = [(rho, cycle.Fx)]
+        for _ in range(FREE_ROLLING_EVALUATIONS):
+            if abs(cycle.Fx) <= tolerance:
+                self._free_rolling_cache[key] = (cycle, pressed, problem, wind)
+                return cycle, pressed, problem, wind
+            if len(points) == 1:
+                rho = rho * (1.0 + cycle.Fx / (INITIAL_SLIP_STIFFNESS * static_force))
+            else:
+                (r0, f0), (r1, f1) = points[-2], points[-1]
+                rho = r1 - f1 * (r1 - r0) / (f1 - f0)
+            cycle = problem.steady(cycle.state, rho, wind, static_force)
+            points.append((rho, cycle.Fx))
+            logger.info("free rolling: Fx %.1f N at rho %.3f mm", cycle.Fx, rho * 1e3)
+        raise RuntimeError(
+            f"free rolling not found in {FREE_ROLLING_EVALUATIONS} rolling runs: Fx = "
+            f"{cycle.Fx:.1f} N at rho = {rho * 1e3:.3f} mm (tolerance {tolerance:.1f} N)"
+        )
+
+    def _free_rolling(self, rig: FreeRolling) -> FreeRollingResult:
+        cycle, pressed, _, _ = self.free_rolling_cycle(rig.load, rig.deflection)
+        rho = cycle.rolling_radius
+        table = pd.DataFrame(
+            [
+                {
+                    "speed": rig.speed,
+                    "Fz": cycle.Fz,
+                    "deflection": pressed.deflection,
+                    "omega_free": rig.speed / rho,
+                    "effective_rolling_radius": rho,
+                    "Fx_residual": cycle.Fx,
+                }
+            ]
+        )
+        return FreeRollingResult(
+            rig=rig,
+            model=self.describe(),
+            table=table,
+            info={
+                "method": "quasi-static Lagrangian rolling with Coulomb friction, pitch-averaged "
+                "steady cycle; secant on rho = V / Omega until Fx = 0 (npt.rolling)",
+                "held": "deflection held while rolling (the paper's imposed deflection)",
+                "static_Fz": _force(pressed),
+                "rolling_steps": len(cycle.history),
+            },
+        )
+
+    def _slip_sweep(self, rig: SlipSweep) -> SlipSweepResult:
+        free, pressed, problem, wind = self.free_rolling_cycle(rig.load, rig.deflection)
+        effective = free.rolling_radius
+        static_force = _force(pressed)
+        results: dict[int, RollingCycle] = {}
+        ratios = np.asarray(rig.slip_ratios)
+        # continue outwards from free rolling: driving upwards, then braking downwards
+        for side in (np.flatnonzero(ratios >= 0.0), np.flatnonzero(ratios < 0.0)):
+            state = free.state
+            for index in side[np.argsort(np.abs(ratios[side]))]:
+                rho = effective / (1.0 + float(ratios[index]))
+                if ratios[index] == 0.0:
+                    results[int(index)] = free
+                    continue
+                cycle = problem.steady(state, rho, wind, static_force)
+                results[int(index)] = cycle
+                state = cycle.state
+        rows = []
+        for index, ratio in enumerate(ratios):
+            cycle = results[index]
+            rows.append(
+                {
+                    "slip_ratio": float(ratio),
+                    "Fx": cycle.Fx,
+                    "Fz": cycle.Fz,
+                    "My": cycle.My,
+                    "omega": rig.speed * (1.0 + float(ratio)) / effective,
+                    "deflection": pressed.deflection,
+                }
+            )
+        return SlipSweepResult(
+            rig=rig,
+            model=self.describe(),
+            table=pd.DataFrame(rows),
+            info={
+                "method": "quasi-static Lagrangian rolling with Coulomb friction; each slip "
+                "ratio's steady cycle averaged over a spoke pitch (npt.rolling)",
+                "effective_rolling_radius": effective,
+                "static_Fz": static_force,
+                "drift": [results[i].drift for i in range(len(ratios))],
+                "sliding": [
+                    float(
+                        results[i]
+                        .history["sliding"]
+                        .iloc[-problem.settings.steps_per_pitch :]
+                        .mean()
+                    )
+                    for i in range(len(ratios))
+                ],
+                "rolling_steps": int(sum(len(c.history) for c in results.values())),
             },
         )
 
