@@ -10,7 +10,8 @@ In one process, on one mesh of the default X-Tweel UTV (``--mesh``, default ``co
    linearised press), its wall time, per point, and as a multiple of the baseline LU.
 
 4. with ``--sweep N`` (N >= 2): ``SlipSweep`` at 10 km/h and 20 mm over N slip ratios from -20 to
-   +20 % (the issue asks for 21), free rolling included, its wall time, per point and in LUs.
+   +20 % (the issue asks for 21), free rolling included, its wall time, per point and in LUs;
+   the driving and braking branches on two processes (``--branch-workers 1``: one).
 
 The machines are shared and noisy: the ``x LU`` ratio is the number to compare between runs; the
 absolute time is printed against the issue's targets for 2 cores (60 s, 5 min).
@@ -28,6 +29,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from tiremodels.npt import NPTTire
+from tiremodels.npt.rolling import RollingSettings
 from tiremodels.rigs import SlipSweep, StaticLoad, StaticLoadResult
 
 TARGET = 60.0  # s, issue 7: a 10-point footprint curve on 2 cores
@@ -40,6 +42,10 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=10)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--sweep", type=int, default=0, help="slip-sweep points (0: skip)")
+    parser.add_argument(
+        "--branch-workers", type=int, default=2, choices=(1, 2),
+        help="processes of the sweep: driving and braking side by side (default 2)",
+    )  # fmt: skip
     args = parser.parse_args()
 
     clock = time.perf_counter()
@@ -77,7 +83,8 @@ def main() -> None:
         ratios = tuple(float(k) for k in np.round(np.linspace(-0.2, 0.2, args.sweep), 6))
         rig = SlipSweep(speed=10.0 / 3.6, deflection=0.02, slip_ratios=ratios)
         clock = time.perf_counter()
-        sweep = NPTTire(mesh=args.mesh).run(rig)
+        rolling = RollingSettings(branch_workers=args.branch_workers)
+        sweep = NPTTire(mesh=args.mesh, rolling=rolling).run(rig)
         wall = time.perf_counter() - clock
         print(f"slip sweep, {args.sweep} points -20..+20 % at 20 mm: {wall:.1f} s "
               f"({wall / args.sweep:.1f} s a point, = {wall / best:.0f} LU, "

@@ -148,6 +148,7 @@ def _run_cleat(args: argparse.Namespace) -> int:
 
 
 def _study_run(args: argparse.Namespace) -> int:
+    from tiremodels.rigstudy import RigStudyResult
     from tiremodels.study import StudyResult, run_study
 
     executor: Literal["serial", "processes", "dask"] = "serial"
@@ -173,6 +174,10 @@ def _study_run(args: argparse.Namespace) -> int:
     if isinstance(result, StudyResult):
         for _, row in result.comparison.iterrows():
             print(f"  paper: {row['paper']} -> {row['agreement']}")
+    elif isinstance(result, RigStudyResult):
+        for _, row in result.published.iterrows():
+            print(f"  {row['quantity']}: ours {row['ours']}, published {row['published']} "
+                  f"{row['difference']}".rstrip())  # fmt: skip
     else:
         for _, row in result.expectations.iterrows():
             print(f"  expect: {row['comparison']} [{row['road']}]: {row['expectation']} -> "

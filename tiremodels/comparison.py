@@ -60,7 +60,7 @@ from tiremodels.signals import (
     find_peak,
     power_spectral_density,
 )
-from tiremodels.study import StudyError, StudySpec, load_study
+from tiremodels.study import StudyError, load_study
 
 logger = logging.getLogger(__name__)
 
@@ -865,8 +865,8 @@ def load_comparison(path: str | os.PathLike[str]) -> ComparisonSpec:
         For an invalid file, or a file of another kind (a DOE study).
     """
     spec = load_study(path)
-    if isinstance(spec, StudySpec):
-        raise StudyError(f"{spec.source}: study.kind: is a DOE study, not kind = 'comparison'")
+    if not isinstance(spec, ComparisonSpec):
+        raise StudyError(f"{spec.source}: study.kind: is not kind = 'comparison'")
     return spec
 
 

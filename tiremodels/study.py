@@ -60,6 +60,7 @@ from tiremodels.road import Road, parse_road_spec
 
 if TYPE_CHECKING:
     from tiremodels.comparison import ComparisonResult, ComparisonSpec
+    from tiremodels.rigstudy import RigStudyResult, RigStudySpec
 
 logger = logging.getLogger(__name__)
 
@@ -164,12 +165,13 @@ def _get(table: Mapping[str, Any], key: str, source: str, kind: type | tuple[typ
     return value
 
 
-def load_study(path: str | os.PathLike[str]) -> StudySpec | ComparisonSpec:
+def load_study(path: str | os.PathLike[str]) -> StudySpec | ComparisonSpec | RigStudySpec:
     """Read and validate a study file (TOML); a bundled study may be named without a path.
 
     ``[study] kind`` chooses the kind: absent or ``"doe"``, a Taguchi DOE study
     (:class:`StudySpec`); ``"comparison"``, a comparison of cases
-    (:class:`tiremodels.comparison.ComparisonSpec`).
+    (:class:`tiremodels.comparison.ComparisonSpec`); ``"rigs"``, named rigs on named models
+    (:class:`tiremodels.rigstudy.RigStudySpec`).
 
     Raises
     ------
@@ -197,8 +199,14 @@ def load_study(path: str | os.PathLike[str]) -> StudySpec | ComparisonSpec:
         from tiremodels.comparison import parse_comparison
 
         return parse_comparison(data, file)
+    if kind == "rigs":
+        from tiremodels.rigstudy import parse_rig_study
+
+        return parse_rig_study(data, file)
     if kind != "doe":
-        raise _fail(source, "study.kind", f"= {kind!r} must be 'doe' (the default) or 'comparison'")
+        raise _fail(
+            source, "study.kind", f"= {kind!r} must be 'doe' (the default), 'comparison' or 'rigs'"
+        )
     return _doe_study(data, study, file)
 
 
@@ -819,7 +827,7 @@ def run_study(
     scheduler: str | None = None,
     retry_failed: bool = False,
     progress: bool = True,
-) -> StudyResult | ComparisonResult:
+) -> StudyResult | ComparisonResult | RigStudyResult:
     """Run a study file (or a bundled study by name) and write its report into ``out``.
 
     The run store ``out/runs/`` keeps every finished run: a rerun into the same folder computes
@@ -827,6 +835,13 @@ def run_study(
     :func:`tiremodels.comparison.run_comparison` and returns its result.
     """
     spec = load_study(path)
+    from tiremodels.rigstudy import RigStudySpec, run_rig_study
+
+    if isinstance(spec, RigStudySpec):
+        return run_rig_study(
+            spec, out, executor=executor, workers=workers, scheduler=scheduler,
+            retry_failed=retry_failed, progress=progress,
+        )  # fmt: skip
     if not isinstance(spec, StudySpec):
         from tiremodels.comparison import run_comparison
 

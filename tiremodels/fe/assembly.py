@@ -22,12 +22,14 @@ from tiremodels._validation import require_choice, require_positive
 from tiremodels.fe.elements import (
     ElementArrays,
     Formulation,
+    Quad4Reference,
     line2_inflated_membrane,
     line2_pressure,
     line2_spring,
     line2_truss,
     quad4_internal,
     quad4_mass,
+    quad4_reference,
 )
 from tiremodels.fe.materials import Material
 from tiremodels.fe.mesh import Mesh
@@ -210,6 +212,9 @@ class Assembler:
         self._coords: dict[str, FloatArray] = {
             name: mesh.nodes[mesh.blocks[g.block]] for name, g in groups_by_name.items()
         }
+        # reference gradients of each solid group, made on first use: they depend on the mesh
+        # only (a fifth of a quad evaluation's cost); copies made by with_group share them
+        self._quad_reference: dict[str, Quad4Reference] = {}
         self._build_pattern()
 
     def with_group(self, name: str, **changes: Any) -> Assembler:
@@ -320,9 +325,14 @@ class Assembler:
         ue = displacement[dofs].reshape(coords.shape)
         if g.kind == "solid":
             assert g.material is not None
+            reference = self._quad_reference.get(group)
+            if reference is None:
+                reference = quad4_reference(self._coords[group])
+                self._quad_reference[group] = reference
             return quad4_internal(
-                coords, ue, g.material, g.thickness, g.formulation, tangent=tangent
-            )
+                coords, ue, g.material, g.thickness, g.formulation, tangent=tangent,
+                reference=reference if elements is None else reference.take(selected),
+            )  # fmt: skip
         if g.kind == "truss":
             assert g.axial_stiffness is not None
             return line2_truss(

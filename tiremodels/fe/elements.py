@@ -27,6 +27,7 @@ __all__ = [
     "SHAPE_AT_GAUSS",
     "ElementArrays",
     "Formulation",
+    "Quad4Reference",
     "line2_inflated_membrane",
     "line2_pressure",
     "line2_spring",
@@ -36,6 +37,7 @@ __all__ = [
     "quad4_gradients",
     "quad4_internal",
     "quad4_mass",
+    "quad4_reference",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -208,6 +210,31 @@ def quad4_gradients(coords: ArrayLike) -> tuple[FloatArray, FloatArray]:
     return _reference_gradients(np.asarray(coords, dtype=np.float64), _DSHAPE_GAUSS)
 
 
+class Quad4Reference(NamedTuple):
+    """What quads need of their reference geometry, computed once (:func:`quad4_reference`).
+
+    ``gradients`` (ne, 4, 4, 2) [1/m] and ``det`` (ne, 4) [m^2] at the Gauss points,
+    ``centre`` (ne, 1, 4, 2) [1/m] the gradients at the element centre (F-bar).
+    """
+
+    gradients: FloatArray
+    det: FloatArray
+    centre: FloatArray
+
+    def take(self, elements: ArrayLike) -> Quad4Reference:
+        """The rows of some elements."""
+        index = np.asarray(elements)
+        return Quad4Reference(self.gradients[index], self.det[index], self.centre[index])
+
+
+def quad4_reference(coords: ArrayLike) -> Quad4Reference:
+    """Reference shape-function gradients of quads (coords (ne, 4, 2) [m]), for reuse."""
+    X = np.asarray(coords, dtype=np.float64)
+    gradients, det = _reference_gradients(X, _DSHAPE_GAUSS)
+    centre, _ = _reference_gradients(X, _DSHAPE_CENTRE)
+    return Quad4Reference(gradients, det, centre)
+
+
 def quad4_internal(
     coords: ArrayLike,
     displacement: ArrayLike,
@@ -216,6 +243,7 @@ def quad4_internal(
     formulation: Formulation = "fbar",
     *,
     tangent: bool = True,
+    reference: Quad4Reference | None = None,
 ) -> ElementArrays:
     """Internal forces, stiffness and energy of bilinear plane-strain quads (total Lagrangian).
 
@@ -236,6 +264,9 @@ def quad4_internal(
         volumetric locking.
     tangent : bool, optional
         Compute the element tangent (False returns ``tangent=None``).
+    reference : Quad4Reference, optional
+        The reference gradients of these elements (:func:`quad4_reference`), when the caller
+        keeps them; computed from ``coords`` otherwise.
 
     Returns
     -------
@@ -259,7 +290,11 @@ def quad4_internal(
         raise ValueError(f"formulation = {formulation!r} must be one of 'full', 'fbar'")
     ne = X.shape[0]
     thick = _per_element("thickness", thickness, ne)
-    B, det = _reference_gradients(X, _DSHAPE_GAUSS)  # (ne, g, 4, 2)
+    if reference is None:
+        reference = quad4_reference(X)
+    elif reference.det.shape[0] != ne:
+        raise ValueError(f"reference holds {reference.det.shape[0]} elements, coords {ne}")
+    B, det = reference.gradients, reference.det  # (ne, g, 4, 2), (ne, g)
     dV = det * GAUSS_WEIGHTS[None, :] * thick[:, None]  # (ne, g)
     eye = np.eye(2)
     F = eye + np.einsum("eai,egaJ->egiJ", u, B)  # (ne, g, 2, 2)
@@ -270,7 +305,7 @@ def quad4_internal(
     D[:, :, 0, :, :, 0] = Bt
     D[:, :, 1, :, :, 1] = Bt
     if formulation == "fbar":
-        B0, _ = _reference_gradients(X, _DSHAPE_CENTRE)  # (ne, 1, 4, 2)
+        B0 = reference.centre  # (ne, 1, 4, 2)
         F0 = eye + np.einsum("eai,egaJ->egiJ", u, B0)
         G, J = _inverse_transpose(F)
         G0, J0 = _inverse_transpose(F0)

@@ -1,4 +1,4 @@
-"""The non-pneumatic tire (X-Tweel UTV class): geometry, mesh and the static press (issue 7)."""
+"""The non-pneumatic tire (X-Tweel UTV class): geometry, mesh, static press and steady rolling."""
 
 from tiremodels.npt.geometry import NPT_MESH_DENSITIES as NPT_MESH_DENSITIES
 from tiremodels.npt.geometry import NPTGeometry as NPTGeometry
@@ -7,3 +7,4 @@ from tiremodels.npt.geometry import NPTMeshDensity as NPTMeshDensity
 from tiremodels.npt.geometry import build_npt_mesh as build_npt_mesh
 from tiremodels.npt.model import NPTTire as NPTTire
 from tiremodels.npt.model import default_npt_parameters as default_npt_parameters
+from tiremodels.npt.rolling import RollingSettings as RollingSettings

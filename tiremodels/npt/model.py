@@ -21,7 +21,9 @@ import dataclasses
 import functools
 import logging
 import math
+import multiprocessing
 from collections.abc import Mapping
+from concurrent.futures import ProcessPoolExecutor
 from types import MappingProxyType
 from typing import ClassVar, NamedTuple, Self
 
@@ -88,11 +90,18 @@ NPT_PARAMETER_UNITS: Mapping[str, str] = MappingProxyType(
 #: minimum degree on A^T + A that suits the ring-shaped pneumatic meshes (0.03 s against 0.47 s
 #: for one factorisation of the coarse tangent).
 ORDERING: Ordering = "COLAMD"
+#: Spokes whose markers a static press reports (``info["markers"]``): the left spoke of the
+#: bottom pair and the next spoke forward (see :meth:`NPTTire.marker_displacements`).
+MARKER_SPOKES = (0, 2)
 #: Most rolling runs of the free-rolling secant after the first.
 FREE_ROLLING_EVALUATIONS = 8
+#: Tolerance factor of the first free-rolling point (its force only aims the secant).
+FIRST_POINT_LOOSENING = 10.0
 #: Slip stiffness [N per unit slip] per newton of load for the free-rolling search's second
 #: point (the coarse wheel's is about 27 F_z at 20 mm).
 INITIAL_SLIP_STIFFNESS = 30.0
+#: Cap of a slip sweep's extrapolated force, in mu F_z (F_z grows by up to 40 % with slip).
+SWEEP_GUESS_CAP = 1.3
 #: Largest deflection increment of one load-stepping solve [m].
 DEFLECTION_INCREMENT = 2.5e-3
 
@@ -439,7 +448,7 @@ class NPTTire(TireModel):
                 "the model is in the wheel plane",
             )  # fmt: skip
         system = self.system
-        rows, pressure_rows = [], []
+        rows, pressure_rows, marker_rows = [], [], []
         state: PressedState | None = None
         tributary = system.contact(0.0).tributary(system.npt.mesh.nodes)  # reference lengths
         land = system.width * system.coverage
@@ -468,6 +477,12 @@ class NPTTire(TireModel):
                     "camber": 0.0,
                 }
             )
+            for spoke in MARKER_SPOKES:
+                markers = self.marker_displacements(state, spoke=spoke)
+                marker_rows += [
+                    {"point": index, "spoke": spoke, **row}
+                    for row in markers.to_dict(orient="records")
+                ]
             pressure_rows += [
                 {"point": index, "x": float(xi), "pressure": float(fi / (ti * land))}
                 for xi, fi, ti in zip(x, forces, tributary, strict=True)
@@ -485,6 +500,7 @@ class NPTTire(TireModel):
                 "pressure": "node force over tributary length x tread width x coverage: the "
                 "pressure on the blocks",
                 "deflection": "road raised above the unloaded tread bottom, hub held",
+                "markers": pd.DataFrame(marker_rows),
             },
         )
 
@@ -526,7 +542,8 @@ class NPTTire(TireModel):
         static_force = _force(pressed)
         tolerance = 2.0 * self.rolling.drift_tolerance * static_force
         rho = self.geometry.outer_radius - pressed.deflection / 3.0
-        cycle = problem.steady(state, rho, wind, static_force)
+        # the first point only steers the secant: a looser steady state will do
+        cycle = problem.steady(state, rho, wind, static_force, loosen=FIRST_POINT_LOOSENING)
         points = [(rho, cycle.Fx)]
         for _ in range(FREE_ROLLING_EVALUATIONS):
             if abs(cycle.Fx) <= tolerance:
@@ -577,32 +594,46 @@ class NPTTire(TireModel):
         free, pressed, problem, wind = self.free_rolling_cycle(rig.load, rig.deflection)
         effective = free.rolling_radius
         static_force = _force(pressed)
-        results: dict[int, RollingCycle] = {}
         ratios = np.asarray(rig.slip_ratios)
-        # continue outwards from free rolling: driving upwards, then braking downwards
-        for side in (np.flatnonzero(ratios >= 0.0), np.flatnonzero(ratios < 0.0)):
-            state = free.state
-            for index in side[np.argsort(np.abs(ratios[side]))]:
-                rho = effective / (1.0 + float(ratios[index]))
-                if ratios[index] == 0.0:
-                    results[int(index)] = free
-                    continue
-                cycle = problem.steady(state, rho, wind, static_force)
-                results[int(index)] = cycle
-                state = cycle.state
-        rows = []
+        # continue outwards from free rolling: driving upwards and braking downwards, two
+        # independent branches (on two processes with rolling.branch_workers = 2)
+        branches = [
+            side[np.argsort(np.abs(ratios[side]))]
+            for side in (np.flatnonzero(ratios > 0.0), np.flatnonzero(ratios < 0.0))
+        ]
+        branches = [branch for branch in branches if branch.size]
+        jobs = [
+            _Branch(dict(self._values), self.geometry.spoke_pairs, self.mesh_name, self.rolling,
+                    pressed.deflection, free.state, effective,
+                    tuple(float(ratios[i]) for i in branch), wind, static_force)
+            for branch in branches
+        ]  # fmt: skip
+        if self.rolling.branch_workers >= 2 and len(jobs) == 2:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
+                outcomes = list(pool.map(_sweep_branch, jobs))
+        else:
+            outcomes = [_run_branch(problem, job) for job in jobs]
+        points: dict[int, _Point] = {}
+        for branch, outcome in zip(branches, outcomes, strict=True):
+            points.update({int(i): point for i, point in zip(branch, outcome, strict=True)})
+        n = problem.settings.steps_per_pitch
+        free_point = _Point.of(free, n)
+        rows, drift, sliding = [], [], []
         for index, ratio in enumerate(ratios):
-            cycle = results[index]
+            point = points.get(index, free_point)
             rows.append(
                 {
                     "slip_ratio": float(ratio),
-                    "Fx": cycle.Fx,
-                    "Fz": cycle.Fz,
-                    "My": cycle.My,
+                    "Fx": point.Fx,
+                    "Fz": point.Fz,
+                    "My": point.My,
                     "omega": rig.speed * (1.0 + float(ratio)) / effective,
                     "deflection": pressed.deflection,
                 }
             )
+            drift.append(point.remaining)
+            sliding.append(point.sliding)
         return SlipSweepResult(
             rig=rig,
             model=self.describe(),
@@ -612,19 +643,77 @@ class NPTTire(TireModel):
                 "ratio's steady cycle averaged over a spoke pitch (npt.rolling)",
                 "effective_rolling_radius": effective,
                 "static_Fz": static_force,
-                "drift": [results[i].drift for i in range(len(ratios))],
-                "sliding": [
-                    float(
-                        results[i]
-                        .history["sliding"]
-                        .iloc[-problem.settings.steps_per_pitch :]
-                        .mean()
-                    )
-                    for i in range(len(ratios))
-                ],
-                "rolling_steps": int(sum(len(c.history) for c in results.values())),
+                "remaining": drift,
+                "sliding": sliding,
+                "rolling_steps": int(len(free.history) + sum(p.steps for p in points.values())),
+                "branch_workers": self.rolling.branch_workers,
             },
         )
+
+
+@dataclasses.dataclass(frozen=True)
+class _Point:
+    """What a slip sweep keeps of one steady cycle."""
+
+    Fx: float
+    Fz: float
+    My: float
+    remaining: float
+    sliding: float
+    steps: int
+
+    @classmethod
+    def of(cls, cycle: RollingCycle, steps_per_pitch: int) -> _Point:
+        sliding = float(cycle.history["sliding"].iloc[-steps_per_pitch:].mean())
+        return cls(cycle.Fx, cycle.Fz, cycle.My, cycle.remaining, sliding, len(cycle.history))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Branch:
+    """One side of a slip sweep, picklable for a worker process."""
+
+    parameters: dict[str, float]
+    spoke_pairs: int
+    mesh: str
+    rolling: RollingSettings
+    deflection: float
+    start: RollingState
+    effective: float
+    ratios: tuple[float, ...]
+    wind: float
+    static_force: float
+
+
+def _run_branch(problem: RollingProblem, job: _Branch) -> list[_Point]:
+    """The steady cycles of one branch, each continued from the last.
+
+    Each run starts wound towards the force extrapolated from the two before it (from free
+    rolling with the slip stiffness ``INITIAL_SLIP_STIFFNESS F_z`` for the first), capped at
+    ``SWEEP_GUESS_CAP mu F_z``: most of the slow wind-up is then done before the first pitch.
+    """
+    state, points = job.start, []
+    known = [(0.0, 0.0)]  # (slip ratio, Fx): free rolling
+    cap = SWEEP_GUESS_CAP * problem.friction * job.static_force
+    for ratio in job.ratios:
+        if len(known) == 1:
+            guess = INITIAL_SLIP_STIFFNESS * job.static_force * ratio
+        else:
+            (k0, f0), (k1, f1) = known[-2], known[-1]
+            guess = f1 + (f1 - f0) / (k1 - k0) * (ratio - k1)
+        guess = min(max(guess, -cap), cap)
+        cycle = problem.steady(
+            state, job.effective / (1.0 + ratio), job.wind, job.static_force, guess=guess
+        )
+        points.append(_Point.of(cycle, problem.settings.steps_per_pitch))
+        known.append((ratio, cycle.Fx))
+        state = cycle.state
+    return points
+
+
+def _sweep_branch(job: _Branch) -> list[_Point]:
+    """:func:`_run_branch` in a worker process: the model is rebuilt there."""
+    model = NPTTire(job.parameters, spoke_pairs=job.spoke_pairs, mesh=job.mesh, rolling=job.rolling)
+    return _run_branch(model.system.rolling_problem(job.deflection, job.rolling), job)
 
 
 def _force(state: PressedState) -> float:

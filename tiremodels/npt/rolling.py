@@ -76,14 +76,18 @@ class RollingSettings:
     contraction : float
         First guess of the share of the force error left after one pitch (-), in (0, 1); refined
         from the drifts as the run goes.
+    branch_workers : int
+        Processes of a slip sweep (1 or 2): with 2 the driving and the braking branch run at
+        the same time (each a spawned process that rebuilds the model, about 1 s).
     """
 
     steps_per_pitch: int = 6
     window: float = math.radians(35.0)
-    tolerance: float = 1e-7
+    tolerance: float = 1e-6
     drift_tolerance: float = 5e-3
     max_corrections: int = 6
     contraction: float = 0.9
+    branch_workers: int = 1
 
     def __post_init__(self) -> None:
         if int(self.steps_per_pitch) != self.steps_per_pitch or self.steps_per_pitch < 4:
@@ -95,6 +99,8 @@ class RollingSettings:
             raise ValueError(f"max_corrections = {self.max_corrections!r} must be an integer >= 0")
         if not 0.0 < self.contraction < 1.0:
             raise ValueError(f"contraction = {self.contraction!r} must be in (0, 1)")
+        if self.branch_workers not in (1, 2):
+            raise ValueError(f"branch_workers = {self.branch_workers!r} must be 1 or 2")
 
 
 @dataclass(frozen=True)
@@ -374,6 +380,9 @@ class RollingProblem:
         rolling_radius: float,
         wind_stiffness: float,
         load_scale: float,
+        *,
+        guess: float | None = None,
+        loosen: float = 1.0,
     ) -> RollingCycle:
         """Roll to the steady pitch cycle at ``rho = rolling_radius`` [m], from ``state``.
 
@@ -387,6 +396,11 @@ class RollingProblem:
             ``dFx / dpsi`` [N/rad] (:meth:`wind_stiffness`) for the wind-up corrections.
         load_scale : float
             Vertical load [N] the drift tolerance is relative to.
+        guess : float, optional
+            An estimate of the steady ``F_x`` [N] (e.g. extrapolated from neighbouring slip
+            ratios): the hub is first wound ``FIRST_WIND_SHARE`` of the way there.
+        loosen : float
+            Factor (>= 1) on the tolerance, for the first points of a search.
 
         Raises
         ------
@@ -396,10 +410,16 @@ class RollingProblem:
         require_positive("rolling_radius", rolling_radius, "m")
         settings = self.settings
         n = settings.steps_per_pitch
-        tolerance = settings.drift_tolerance * abs(load_scale)
+        tolerance = settings.drift_tolerance * abs(load_scale) * max(loosen, 1.0)
         history: list[dict[str, float | str]] = []
         means: list[float] = []
         stiffness, wound_by, before = wind_stiffness, 0.0, 0.0
+        if guess is not None:
+            current = float(np.sum(state.traction))
+            angle = FIRST_WIND_SHARE * (guess - current) / wind_stiffness
+            angle = min(max(angle, -MAX_WIND * self.step), MAX_WIND * self.step)
+            state, wound = self.wind(state, angle)
+            history += wound
         for correction in range(settings.max_corrections + 1):
             for _ in range(MEASURED_PITCHES):
                 state, rows = self.roll(state, rolling_radius, n)

@@ -1,0 +1,646 @@
+"""Rig studies: a TOML file -> models x rigs -> result tables, overlaid figures, published numbers.
+
+A rig study (``[study] kind = "rigs"``) runs named virtual tests (``[[rigs]]``: any rig of
+:mod:`tiremodels.rigs` with its fields) on named models (``[[models]]``: a registered fidelity
+with its options and parameters) and writes a report: one figure per kind of rig with every
+(model, rig) overlaid, every result table, and a table that sets our numbers beside published
+ones (``[[published]]``: a column of a result, read at a row or interpolated at a value of
+another column, or a metric derived from a slip sweep), each with the difference or a verdict.
+Nothing here branches on model classes: a model answers the rigs it supports, and a rig it does
+not support is recorded as failed with the model's typed error.
+
+Every (model, rig) is one task of the resumable runner (:mod:`tiremodels.doe.runner`): its
+tables are written into ``OUT/results/<key>/`` (atomically) before its record, so a rerun into
+the same folder computes only what is missing, and local processes or a Dask cluster can share
+the work. ``docs/studies.md`` describes the format; ``tiremodels/studies/
+npt_footprint_and_rolling.toml`` is the bundled example.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from hashlib import sha256
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from tiremodels.doe.runner import ExecutorKind, RunStore, Task, canonical_json, run_tasks
+from tiremodels.model import TireModel, registered_models
+from tiremodels.report import Report, atomic_folder
+from tiremodels.rigs import ALL_RIGS, Rig
+from tiremodels.study import StudyError
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "DERIVED_METRICS",
+    "ModelSpec",
+    "PublishedValue",
+    "RigSpec",
+    "RigStudyResult",
+    "RigStudySpec",
+    "parse_rig_study",
+    "run_rig_study",
+]
+
+_RIGS: dict[str, type[Rig]] = {rig.__name__: rig for rig in ALL_RIGS}
+
+
+def _fail(source: str, key: str, rule: str) -> StudyError:
+    return StudyError(f"{source}: {key}: {rule}")
+
+
+# ------------------------------------------------------------------------------ specification
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """One model of a rig study: ``fidelity`` built with ``options``, then ``parameters``."""
+
+    name: str
+    fidelity: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+    parameters: Mapping[str, float] = field(default_factory=dict)
+    tire: str = ""
+
+    def build(self) -> TireModel:
+        """The model: ``from_tir(tire, **options)`` or ``cls(**options)``, with the parameters."""
+        cls = registered_models()[self.fidelity]
+        from_tir = getattr(cls, "from_tir", None)
+        if self.tire:
+            if from_tir is None:
+                raise StudyError(f"model {self.name!r}: {cls.__name__} is not built from a tire")
+            model: TireModel = from_tir(self.tire, **self.options)
+        else:
+            model = cls(**self.options)
+        return model.with_parameters(**self.parameters) if self.parameters else model
+
+
+@dataclass(frozen=True)
+class RigSpec:
+    """One named rig of a rig study: the rig class's name and its fields (SI; ``speed_kph``)."""
+
+    name: str
+    rig: str
+    fields: Mapping[str, Any]
+
+    def build(self) -> Rig:
+        """The rig, with ``speed_kph`` turned into ``speed`` [m/s] and lists into tuples."""
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in self.fields.items()}
+        if "speed_kph" in values:
+            values["speed"] = float(self.fields["speed_kph"]) / 3.6
+            del values["speed_kph"]
+        return _RIGS[self.rig](**values)
+
+
+#: Metrics derived from a ``SlipSweep`` table (``[[published]] metric = ...``).
+DERIVED_METRICS: dict[str, str] = {
+    "linear_limit": "largest |slip| [-] up to which Fx stays within 10 % of the line through "
+    "the smallest nonzero slip, on each side (driving / braking)",
+    "asymmetry": "Fx at the largest driving slip over |Fx| at the largest braking slip [-]",
+    "Fz_free_vs_static": "Fz at zero slip minus the static Fz at the same deflection [N] "
+    "(the static curve of `static_rig`)",
+    "Fz_rise": "Fz at the largest braking / driving slip minus Fz at zero slip [N]",
+}
+
+
+@dataclass(frozen=True)
+class PublishedValue:
+    """A published number or statement and where to read ours.
+
+    Attributes
+    ----------
+    quantity : str
+        What is compared.
+    model, rig : str
+        The (model, rig) whose result holds ours.
+    column : str
+        Result column (or ``""`` with a ``metric``).
+    table : str
+        Result table (default: the result's first table).
+    row : int or None
+        Row to read; or ``at`` a value of another column, interpolated.
+    at : Mapping[str, float]
+        ``{column: value}`` to interpolate at.
+    metric : str
+        A :data:`DERIVED_METRICS` name instead of a column.
+    value : float or None
+        The published number (in ``unit``); None for a statement.
+    statement : str
+        The published statement (for metrics, or beside the number).
+    uncertainty : float or None
+        Published scatter (same unit).
+    unit, scale : str, float
+        Unit shown and the factor from SI to it (e.g. ``1e3`` for mm).
+    source : str
+        Where the published value is from.
+    static_rig : str
+        For ``Fz_free_vs_static``: the static rig of the same model.
+    """
+
+    quantity: str
+    model: str
+    rig: str
+    column: str = ""
+    table: str = ""
+    row: int | None = None
+    at: Mapping[str, float] = field(default_factory=dict)
+    metric: str = ""
+    value: float | None = None
+    statement: str = ""
+    uncertainty: float | None = None
+    unit: str = ""
+    scale: float = 1.0
+    source: str = ""
+    static_rig: str = ""
+
+
+@dataclass(frozen=True)
+class MarkerTable:
+    """Published marker displacements to set beside a result's ``info["markers"]`` (mm)."""
+
+    model: str
+    rig: str
+    spoke: int
+    paper_dY: tuple[float, ...]
+    paper_dX: tuple[float, ...]
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class RigStudySpec:
+    """A parsed, validated rig study (see :func:`parse_rig_study`)."""
+
+    name: str
+    title: str
+    description: str
+    models: tuple[ModelSpec, ...]
+    rigs: tuple[RigSpec, ...]
+    published: tuple[PublishedValue, ...]
+    markers: MarkerTable | None
+    source: str
+
+    @property
+    def kind(self) -> str:
+        """``"rigs"``."""
+        return "rigs"
+
+    @property
+    def run_count(self) -> int:
+        """Number of (model, rig) runs."""
+        return len(self.models) * len(self.rigs)
+
+    def tasks(self) -> list[Task]:
+        """One task per (model, rig); the key covers both specifications."""
+        tasks = []
+        for model in self.models:
+            for rig in self.rigs:
+                content = canonical_json(
+                    {"model": dataclasses.asdict(model), "rig": dataclasses.asdict(rig)}
+                )
+                digest = sha256(content.encode()).hexdigest()[:10]
+                key = f"{_slug(model.name)}-{_slug(rig.name)}-{digest}"
+                tasks.append(
+                    Task(
+                        key=key,
+                        payload=(model, rig),
+                        labels={"model": model.name, "rig": rig.name, "rig_type": rig.rig},
+                    )
+                )
+        return tasks
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in text).strip("_")[:40] or "x"
+
+
+def parse_rig_study(data: Mapping[str, Any], file: Path) -> RigStudySpec:
+    """Validate a parsed rig-study file (``[study] kind = "rigs"``).
+
+    Raises
+    ------
+    StudyError
+        For a missing or invalid key, naming the file, the key and the rule.
+    """
+    source = str(file)
+    study = data["study"]
+    fidelities = registered_models()
+    models = []
+    for index, entry in enumerate(data.get("models", [])):
+        where = f"models[{index}]"
+        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+            raise _fail(source, f"{where}.name", "is required (a string)")
+        fidelity = entry.get("fidelity")
+        if fidelity not in fidelities:
+            raise _fail(source, f"{where}.fidelity", f"= {fidelity!r} must be one of "
+                        f"{sorted(fidelities)}")  # fmt: skip
+        unknown = set(entry) - {"name", "fidelity", "options", "parameters", "tire"}
+        if unknown:
+            raise _fail(source, where, f"unknown key(s) {sorted(unknown)}")
+        spec = ModelSpec(
+            name=entry["name"],
+            fidelity=fidelity,
+            options=dict(entry.get("options", {})),
+            parameters={k: float(v) for k, v in entry.get("parameters", {}).items()},
+            tire=str(entry.get("tire", "")),
+        )
+        try:
+            spec.build()
+        except (TypeError, ValueError, KeyError) as error:
+            raise _fail(source, where, str(error)) from error
+        models.append(spec)
+    if not models:
+        raise _fail(source, "models", "must list at least one [[models]] table")
+
+    rigs = []
+    for index, entry in enumerate(data.get("rigs", [])):
+        where = f"rigs[{index}]"
+        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+            raise _fail(source, f"{where}.name", "is required (a string)")
+        kind = entry.get("rig")
+        if kind not in _RIGS:
+            raise _fail(source, f"{where}.rig", f"= {kind!r} must be one of {sorted(_RIGS)}")
+        spec_rig = RigSpec(
+            name=entry["name"],
+            rig=kind,
+            fields={k: v for k, v in entry.items() if k not in ("name", "rig")},
+        )
+        try:
+            spec_rig.build()
+        except (TypeError, ValueError) as error:
+            raise _fail(source, where, str(error)) from error
+        rigs.append(spec_rig)
+    if not rigs:
+        raise _fail(source, "rigs", "must list at least one [[rigs]] table")
+    names = {"model": [m.name for m in models], "rig": [r.name for r in rigs]}
+    for what, listed in names.items():
+        if len(set(listed)) != len(listed):
+            raise _fail(source, f"{what}s", f"names must be unique: {listed}")
+
+    published = []
+    for index, entry in enumerate(data.get("published", [])):
+        where = f"published[{index}]"
+        try:
+            value = PublishedValue(**entry)
+        except TypeError as error:
+            raise _fail(source, where, str(error)) from error
+        if value.model not in names["model"] or value.rig not in names["rig"]:
+            raise _fail(source, where, f"model {value.model!r} / rig {value.rig!r} not listed")
+        if value.metric and value.metric not in DERIVED_METRICS:
+            raise _fail(source, f"{where}.metric", f"= {value.metric!r} must be one of "
+                        f"{sorted(DERIVED_METRICS)}")  # fmt: skip
+        if not value.metric and not value.column:
+            raise _fail(source, where, "needs a column or a metric")
+        if value.metric == "Fz_free_vs_static" and value.static_rig not in names["rig"]:
+            raise _fail(source, f"{where}.static_rig", f"= {value.static_rig!r} is not a rig")
+        published.append(value)
+
+    markers = None
+    if "markers" in data:
+        entry = data["markers"]
+        try:
+            markers = MarkerTable(
+                model=entry["model"], rig=entry["rig"], spoke=int(entry["spoke"]),
+                paper_dY=tuple(entry["paper_dY"]), paper_dX=tuple(entry["paper_dX"]),
+                source=str(entry.get("source", "")),
+            )  # fmt: skip
+        except (KeyError, TypeError, ValueError) as error:
+            raise _fail(
+                source, "markers", f"needs model, rig, spoke, paper_dY, paper_dX: {error}"
+            ) from error
+        if len(markers.paper_dY) != len(markers.paper_dX):
+            raise _fail(source, "markers", "paper_dY and paper_dX must be as long")
+        if markers.model not in names["model"] or markers.rig not in names["rig"]:
+            raise _fail(source, "markers", f"model {markers.model!r} / rig {markers.rig!r} "
+                        "not listed")  # fmt: skip
+    return RigStudySpec(
+        name=str(study.get("name", file.stem)),
+        title=str(study.get("title", file.stem)),
+        description=str(study.get("description", "")),
+        models=tuple(models),
+        rigs=tuple(rigs),
+        published=tuple(published),
+        markers=markers,
+        source=source,
+    )
+
+
+# ------------------------------------------------------------------------------ running
+
+
+def evaluate_rig(payload: tuple[ModelSpec, RigSpec, str]) -> dict[str, float]:
+    """Run one (model, rig) and write its tables and info into its result folder."""
+    model_spec, rig_spec, folder = payload
+    model = model_spec.build()
+    clock = time.perf_counter()
+    result = model.run(rig_spec.build())
+    wall = time.perf_counter() - clock
+    with atomic_folder(Path(folder)) as staging:
+        for name in type(result).tables:
+            table = getattr(result, name)
+            if table is not None:
+                table.to_csv(staging / f"{name}.csv", index=False)
+        info = {"model": result.model, "wall_time": wall, **dict(result.info)}
+        (staging / "info.json").write_text(json.dumps(info, default=_jsonable, indent=1))
+    return {"run_time": wall}
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, pd.DataFrame):
+        return value.to_dict(orient="records")
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+@dataclass
+class RigStudyResult:
+    """What :func:`run_rig_study` returns."""
+
+    spec: RigStudySpec
+    runs: pd.DataFrame
+    results: dict[tuple[str, str], dict[str, Any]]
+    published: pd.DataFrame
+    report: Path
+    wall_time: float
+    reused: int = 0
+
+
+def run_rig_study(
+    spec: RigStudySpec,
+    out: str | os.PathLike[str],
+    *,
+    executor: ExecutorKind = "serial",
+    workers: int = 2,
+    scheduler: str | None = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+) -> RigStudyResult:
+    """Run every (model, rig) not finished yet, then write the report into ``out``."""
+    folder = Path(out)
+    store = RunStore(folder)  # records in OUT/runs/
+    clock = time.perf_counter()
+    tasks = spec.tasks()
+    skipped = store.done() | (set() if retry_failed else store.failed())
+    jobs = [
+        Task(key=t.key, payload=(*t.payload, str(folder / "results" / t.key)), labels=t.labels)
+        for t in tasks
+    ]
+    runs = run_tasks(
+        jobs, evaluate_rig, store, executor=executor, workers=workers, scheduler=scheduler,
+        retry_failed=retry_failed, progress=progress, description=spec.name,
+    )  # fmt: skip
+    results: dict[tuple[str, str], dict[str, Any]] = {}
+    for task in tasks:
+        place = folder / "results" / task.key
+        if not (place / "info.json").is_file():
+            continue
+        tables = {p.stem: pd.read_csv(p) for p in sorted(place.glob("*.csv"))}
+        info = json.loads((place / "info.json").read_text())
+        results[(task.labels["model"], task.labels["rig"])] = {"tables": tables, "info": info}
+    published = published_table(spec, results)
+    report = _report(spec, runs, results, published)
+    path = report.write_into(folder)
+    reused = sum(1 for t in tasks if t.key in skipped)
+    return RigStudyResult(
+        spec=spec, runs=runs, results=results, published=published, report=path,
+        wall_time=time.perf_counter() - clock, reused=reused,
+    )  # fmt: skip
+
+
+# ------------------------------------------------------------------------------ published values
+
+
+def published_table(
+    spec: RigStudySpec, results: Mapping[tuple[str, str], Mapping[str, Any]]
+) -> pd.DataFrame:
+    """Our value beside each published one, with the difference (or the statement)."""
+    rows = []
+    for item in spec.published:
+        result = results.get((item.model, item.rig))
+        ours: float | str = "not computed"
+        note = ""
+        if result is not None:
+            try:
+                ours, note = _our_value(item, result, results)
+            except (KeyError, ValueError, IndexError) as error:
+                ours, note = "n/a", str(error)
+        difference = ""
+        if isinstance(ours, float) and item.value is not None and math.isfinite(ours):
+            delta = ours - item.value
+            difference = f"{delta:+.4g} {item.unit}".strip()
+            if item.value != 0.0:
+                difference += f" ({100.0 * delta / item.value:+.1f} %)"
+            if item.uncertainty is not None:
+                inside = abs(delta) <= item.uncertainty
+                difference += f"; {'within' if inside else 'outside'} +-{item.uncertainty:g}"
+        published = "" if item.value is None else f"{item.value:g} {item.unit}".strip()
+        if item.statement:
+            published = f"{published}; {item.statement}" if published else item.statement
+        rows.append(
+            {
+                "quantity": item.quantity,
+                "model": item.model,
+                "ours": ours if isinstance(ours, str) else f"{ours:.4g} {item.unit}".strip(),
+                "published": published,
+                "difference": difference,
+                "note": note,
+                "source": item.source,
+            }
+        )
+    return pd.DataFrame(
+        rows, columns=["quantity", "model", "ours", "published", "difference", "note", "source"]
+    )
+
+
+def _first_table(item: PublishedValue, result: Mapping[str, Any]) -> pd.DataFrame:
+    tables: Mapping[str, pd.DataFrame] = result["tables"]
+    name = item.table or next(iter(tables))
+    return tables[name]
+
+
+def _our_value(
+    item: PublishedValue,
+    result: Mapping[str, Any],
+    results: Mapping[tuple[str, str], Mapping[str, Any]],
+) -> tuple[float | str, str]:
+    table = _first_table(item, result)
+    if item.metric:
+        static = None
+        if item.static_rig:
+            found = results.get((item.model, item.static_rig))
+            static = None if found is None else _first_table(item, found)
+        return _metric(item.metric, table, static, item.scale)
+    if item.at:
+        ((column, value),) = item.at.items()
+        order = np.argsort(table[column].to_numpy())
+        x = table[column].to_numpy()[order]
+        if not x[0] <= value <= x[-1]:
+            raise ValueError(f"{column} = {value:g} outside the result's {x[0]:g}..{x[-1]:g}")
+        y = table[item.column].to_numpy()[order]
+        return float(np.interp(value, x, y)) * item.scale, f"at {column} = {value:g}"
+    row = item.row or 0
+    return float(table[item.column].iloc[row]) * item.scale, ""
+
+
+def _metric(
+    name: str, sweep: pd.DataFrame, static: pd.DataFrame | None, scale: float
+) -> tuple[float | str, str]:
+    kappa = sweep["slip_ratio"].to_numpy()
+    fx = sweep["Fx"].to_numpy()
+    fz = sweep["Fz"].to_numpy()
+    zero = np.flatnonzero(kappa == 0.0)
+    driving, braking = np.flatnonzero(kappa > 0.0), np.flatnonzero(kappa < 0.0)
+    if name == "linear_limit":
+        limits = []
+        for side in (driving, braking):
+            order = side[np.argsort(np.abs(kappa[side]))]
+            if order.size < 2:
+                raise ValueError("needs two slip ratios on each side")
+            slope = fx[order[0]] / kappa[order[0]]
+            limit = abs(kappa[order[0]])
+            for index in order[1:]:
+                if abs(fx[index] - slope * kappa[index]) > 0.1 * abs(slope * kappa[index]):
+                    break
+                limit = abs(kappa[index])
+            limits.append(limit)
+        grid = ", ".join(f"{100 * k:g}" for k in sorted(kappa))
+        return f"driving {100 * limits[0]:.0f} % / braking {100 * limits[1]:.0f} %", (
+            f"slip grid: {grid} %"
+        )
+    if name == "asymmetry":
+        up, down = driving[np.argmax(kappa[driving])], braking[np.argmin(kappa[braking])]
+        return (float(fx[up] / abs(fx[down])),
+                f"Fx {fx[up]:.0f} N at {100 * kappa[up]:+g} %, {fx[down]:.0f} N at "
+                f"{100 * kappa[down]:+g} %")  # fmt: skip
+    if zero.size == 0:
+        raise ValueError("the sweep has no zero slip")
+    free = float(fz[zero[0]])
+    if name == "Fz_free_vs_static":
+        if static is None:
+            raise ValueError("the static rig has no result")
+        deflection = float(sweep["deflection"].iloc[0])
+        reference = float(np.interp(deflection, static["deflection"], static["Fz"]))
+        note = f"{free:.0f} N rolling, {reference:.0f} N static at {deflection * 1e3:g} mm"
+        return (free - reference) * scale, note
+    up, down = driving[np.argmax(kappa[driving])], braking[np.argmin(kappa[braking])]
+    note = f"at {100 * kappa[down]:+g} / {100 * kappa[up]:+g} %, Fz {free:.0f} N free"
+    return f"{fz[down] - free:+.0f} N braking / {fz[up] - free:+.0f} N driving", note
+
+
+# ------------------------------------------------------------------------------ report
+
+#: Figures per rig type: (x column, [y columns], x label, y labels, x scale, y scales).
+_PLOTS: dict[str, tuple[str, tuple[str, ...], str, tuple[str, ...], float, tuple[float, ...]]] = {
+    "StaticLoad": ("deflection", ("Fz", "radial_stiffness"), "deflection [mm]",
+                   ("Fz [N]", "radial stiffness [N/mm]"), 1e3, (1.0, 1e-3)),
+    "SlipSweep": ("slip_ratio", ("Fx", "Fz"), "slip ratio [%]", ("Fx [N]", "Fz [N]"),
+                  100.0, (1.0, 1.0)),
+}  # fmt: skip
+
+
+def _figure(rig_type: str, curves: Sequence[tuple[str, pd.DataFrame]]) -> Figure | None:
+    if rig_type not in _PLOTS:
+        return None
+    x, ys, xlabel, ylabels, xs, yss = _PLOTS[rig_type]
+    figure = Figure(figsize=(9.0, 3.6), layout="constrained")
+    axes = figure.subplots(1, len(ys))
+    for axis, y, ylabel, ys_ in zip(np.atleast_1d(axes), ys, ylabels, yss, strict=True):
+        for label, table in curves:
+            if x in table and y in table and len(table) > 1:
+                ordered = table.sort_values(x)
+                axis.plot(ordered[x] * xs, ordered[y] * ys_, marker="o", ms=3, label=label)
+        axis.set_xlabel(xlabel)
+        axis.set_ylabel(ylabel)
+        axis.grid(alpha=0.3)
+    np.atleast_1d(axes)[0].legend(fontsize=8)
+    return figure
+
+
+def _report(
+    spec: RigStudySpec,
+    runs: pd.DataFrame,
+    results: Mapping[tuple[str, str], Mapping[str, Any]],
+    published: pd.DataFrame,
+) -> Report:
+    report = Report(spec.title, spec.description)
+    if len(published):
+        report.add_section("Against the published numbers")
+        report.add_table("published", published, "Ours, published, difference.")
+    if spec.markers is not None:
+        table = _marker_table(spec.markers, results)
+        if table is not None:
+            report.add_section("Spoke markers")
+            report.add_table("markers", table, f"Marker displacements [mm], spoke "
+                             f"{spec.markers.spoke}; paper: {spec.markers.source}")  # fmt: skip
+    by_type: dict[str, list[tuple[str, str]]] = {}
+    for rig in spec.rigs:
+        by_type.setdefault(rig.rig, []).append(("", rig.name))
+    for rig_type, entries in by_type.items():
+        report.add_section(rig_type)
+        curves = []
+        for model in spec.models:
+            for _, rig_name in entries:
+                result = results.get((model.name, rig_name))
+                if result is None:
+                    continue
+                first = next(iter(result["tables"].values()))
+                label = rig_name if len(spec.models) == 1 else f"{model.name}: {rig_name}"
+                curves.append((label, first))
+        figure = _figure(rig_type, curves)
+        if figure is not None and curves:
+            report.add_figure(_slug(rig_type).lower(), figure, f"{rig_type}: every model and rig.")
+        for model in spec.models:
+            for _, rig_name in entries:
+                result = results.get((model.name, rig_name))
+                if result is None:
+                    continue
+                for table_name, table in result["tables"].items():
+                    if table_name == "pressure":
+                        continue
+                    name = f"{_slug(model.name)}-{_slug(rig_name)}-{table_name}".lower()
+                    wall = result["info"].get("wall_time", float("nan"))
+                    report.add_table(
+                        name, table, f"{model.name}, {rig_name} ({table_name}); {wall:.1f} s"
+                    )
+    report.add_section("Runs")
+    columns = [c for c in ("model", "rig", "rig_type", "status", "run_time", "error") if c in runs]
+    report.add_table("runs", runs[columns], "Every (model, rig) with its wall time [s].")
+    return report
+
+
+def _marker_table(
+    markers: MarkerTable, results: Mapping[tuple[str, str], Mapping[str, Any]]
+) -> pd.DataFrame | None:
+    result = results.get((markers.model, markers.rig))
+    if result is None or "markers" not in result["info"]:
+        return None
+    table = pd.DataFrame(result["info"]["markers"])
+    table = table[(table["spoke"] == markers.spoke) & (table["point"] == table["point"].max())]
+    table = table.reset_index(drop=True).iloc[: len(markers.paper_dY)]
+    n = len(table)
+    dy, dx = np.asarray(markers.paper_dY[:n]), np.asarray(markers.paper_dX[:n])
+    return pd.DataFrame(
+        {
+            "marker": table["marker"],
+            "fraction": table["fraction"],
+            "dY": table["dY"] * 1e3,
+            "paper dY": dy,
+            "dY difference": table["dY"] * 1e3 - dy,
+            "dX": table["dX"] * 1e3,
+            "paper dX": dx,
+            "dX difference": table["dX"] * 1e3 - dx,
+        }
+    )
