@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -111,6 +112,11 @@ def test_a_rig_study_runs_reports_published_numbers_and_resumes(tmp_path: Path) 
         assert text in page
     markers = pd.read_csv(out / "tables" / "markers.csv")
     assert list(markers["paper dY"]) == [20.35, 20.97, 20.35, 15.15, 13.91]
+    # a run whose tables were removed is run again, the others are kept
+    press = next((out / "results").glob("NPT-press-*"))
+    shutil.rmtree(press)
+    third = run_study(file, out, progress=False)
+    assert third.reused == 2 and (press / "curve.csv").is_file()
 
 
 def test_slip_metrics_read_a_sweep() -> None:

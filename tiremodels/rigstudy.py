@@ -33,14 +33,21 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
+from tiremodels.data import resolve_tire
 from tiremodels.doe.runner import ExecutorKind, RunStore, Task, canonical_json, run_tasks
 from tiremodels.model import TireModel, registered_models
+from tiremodels.mor.training import TrainingSpec, ensure_reduction, parse_training
 from tiremodels.report import Report, atomic_folder
 from tiremodels.rigs import ALL_RIGS, Rig
+from tiremodels.road import parse_road_spec
 from tiremodels.study import StudyError
 
 logger = logging.getLogger(__name__)
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 __all__ = [
     "DERIVED_METRICS",
@@ -72,15 +79,21 @@ class ModelSpec:
     options: Mapping[str, Any] = field(default_factory=dict)
     parameters: Mapping[str, float] = field(default_factory=dict)
     tire: str = ""
+    #: How to train the reduction of a reduced model (``fe-mem``); trained into
+    #: ``OUT/reduction/`` before the runs (:func:`tiremodels.mor.training.ensure_reduction`).
+    reduction: TrainingSpec | None = None
+    #: Names of the rigs this model runs (empty: every rig of the study).
+    rigs: tuple[str, ...] = ()
 
     def build(self) -> TireModel:
-        """The model: ``from_tir(tire, **options)`` or ``cls(**options)``, with the parameters."""
+        """The model, with the parameters: with a ``tire``, as the other studies build it
+        (:func:`tiremodels.comparison.build_model`: ``from_tir``, the rigid ring's options as
+        its ``SolverOptions``); without, ``cls(**options)``."""
         cls = registered_models()[self.fidelity]
-        from_tir = getattr(cls, "from_tir", None)
         if self.tire:
-            if from_tir is None:
-                raise StudyError(f"model {self.name!r}: {cls.__name__} is not built from a tire")
-            model: TireModel = from_tir(self.tire, **self.options)
+            from tiremodels.comparison import build_model
+
+            model: TireModel = build_model(self.fidelity, resolve_tire(self.tire), self.options)
         else:
             model = cls(**self.options)
         return model.with_parameters(**self.parameters) if self.parameters else model
@@ -95,8 +108,12 @@ class RigSpec:
     fields: Mapping[str, Any]
 
     def build(self) -> Rig:
-        """The rig, with ``speed_kph`` turned into ``speed`` [m/s] and lists into tuples."""
+        """The rig, with ``speed_kph`` turned into ``speed`` [m/s], lists into tuples and a
+        ``road`` spec string (``"trapezoid:height=0.01,..."``, see
+        :func:`~tiremodels.road.parse_road_spec`) into its road."""
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in self.fields.items()}
+        if isinstance(values.get("road"), str):
+            values["road"] = parse_road_spec(str(values["road"]))
         if "speed_kph" in values:
             values["speed"] = float(self.fields["speed_kph"]) / 3.6
             del values["speed_kph"]
@@ -107,10 +124,12 @@ class RigSpec:
 DERIVED_METRICS: dict[str, str] = {
     "linear_limit": "largest |slip| [-] up to which Fx stays within 10 % of the line through "
     "the smallest nonzero slip, on each side (driving / braking)",
-    "asymmetry": "Fx at the largest driving slip over |Fx| at the largest braking slip [-]",
+    "asymmetry": "Fx at the driving slip over |Fx| at the braking slip of the same size [-] "
+    "(``at = {slip_ratio = k}``; default the largest of each side)",
     "Fz_free_vs_static": "Fz at zero slip minus the static Fz at the same deflection [N] "
     "(the static curve of `static_rig`)",
-    "Fz_rise": "Fz at the largest braking / driving slip minus Fz at zero slip [N]",
+    "Fz_rise": "Fz at the braking / driving slip minus Fz at zero slip [N] (``at`` as for "
+    "asymmetry)",
 }
 
 
@@ -198,16 +217,23 @@ class RigStudySpec:
     @property
     def run_count(self) -> int:
         """Number of (model, rig) runs."""
-        return len(self.models) * len(self.rigs)
+        return sum(len(m.rigs) if m.rigs else len(self.rigs) for m in self.models)
 
     def tasks(self) -> list[Task]:
         """One task per (model, rig); the key covers both specifications."""
         tasks = []
         for model in self.models:
             for rig in self.rigs:
+                if model.rigs and rig.name not in model.rigs:
+                    continue
+                # what decides the result, nothing else: renaming or regrouping keeps the runs
                 content = canonical_json(
-                    {"model": dataclasses.asdict(model), "rig": dataclasses.asdict(rig)}
-                )
+                    {
+                        "fidelity": model.fidelity, "tire": model.tire,
+                        "options": dict(model.options), "parameters": dict(model.parameters),
+                        "rig": rig.rig, "fields": dict(rig.fields),
+                    }
+                )  # fmt: skip
                 digest = sha256(content.encode()).hexdigest()[:10]
                 key = f"{_slug(model.name)}-{_slug(rig.name)}-{digest}"
                 tasks.append(
@@ -244,20 +270,35 @@ def parse_rig_study(data: Mapping[str, Any], file: Path) -> RigStudySpec:
         if fidelity not in fidelities:
             raise _fail(source, f"{where}.fidelity", f"= {fidelity!r} must be one of "
                         f"{sorted(fidelities)}")  # fmt: skip
-        unknown = set(entry) - {"name", "fidelity", "options", "parameters", "tire"}
+        allowed = {"name", "fidelity", "options", "parameters", "tire", "reduction", "rigs"}
+        unknown = set(entry) - allowed
         if unknown:
             raise _fail(source, where, f"unknown key(s) {sorted(unknown)}")
+        training = None
+        if "reduction" in entry:
+            if fidelity != "fe-mem" or not entry.get("tire"):
+                raise _fail(source, f"{where}.reduction", "is for fidelity 'fe-mem' with a tire")
+            missing = [k for k in ("road", "speed_kph", "load") if k not in entry["reduction"]]
+            if missing:
+                raise _fail(source, f"{where}.reduction", f"needs {missing} (what to train on)")
+            try:
+                training = parse_training(entry["reduction"], f"{source} {where}")
+            except ValueError as error:
+                raise StudyError(str(error)) from error
         spec = ModelSpec(
             name=entry["name"],
             fidelity=fidelity,
             options=dict(entry.get("options", {})),
             parameters={k: float(v) for k, v in entry.get("parameters", {}).items()},
             tire=str(entry.get("tire", "")),
+            reduction=training,
+            rigs=tuple(str(name) for name in entry.get("rigs", ())),
         )
-        try:
-            spec.build()
-        except (TypeError, ValueError, KeyError) as error:
-            raise _fail(source, where, str(error)) from error
+        if training is None:  # a reduced model can be built once its reduction is trained
+            try:
+                spec.build()
+            except (TypeError, ValueError, KeyError, FileNotFoundError) as error:
+                raise _fail(source, where, str(error)) from error
         models.append(spec)
     if not models:
         raise _fail(source, "models", "must list at least one [[models]] table")
@@ -286,6 +327,12 @@ def parse_rig_study(data: Mapping[str, Any], file: Path) -> RigStudySpec:
     for what, listed in names.items():
         if len(set(listed)) != len(listed):
             raise _fail(source, f"{what}s", f"names must be unique: {listed}")
+    for index, model in enumerate(models):
+        unknown_rigs = sorted(set(model.rigs) - set(names["rig"]))
+        if unknown_rigs:
+            raise _fail(
+                source, f"models[{index}].rigs", f"names no rig of the study: {unknown_rigs}"
+            )
 
     published = []
     for index, entry in enumerate(data.get("published", [])):
@@ -392,7 +439,18 @@ def run_rig_study(
     folder = Path(out)
     store = RunStore(folder)  # records in OUT/runs/
     clock = time.perf_counter()
+    spec = dataclasses.replace(
+        spec,
+        models=tuple(
+            _trained(model, folder, executor, workers, scheduler, progress) for model in spec.models
+        ),
+    )
     tasks = spec.tasks()
+    done = store.done()
+    for task in tasks:  # a record without its tables (removed by hand) is run again
+        if task.key in done and not (folder / "results" / task.key / "info.json").is_file():
+            logger.warning("%s: the tables of %s are missing: run again", spec.name, task.key)
+            store.path(task.key).unlink()
     skipped = store.done() | (set() if retry_failed else store.failed())
     jobs = [
         Task(key=t.key, payload=(*t.payload, str(folder / "results" / t.key)), labels=t.labels)
@@ -418,6 +476,33 @@ def run_rig_study(
         spec=spec, runs=runs, results=results, published=published, report=path,
         wall_time=time.perf_counter() - clock, reused=reused,
     )  # fmt: skip
+
+
+def _trained(
+    model: ModelSpec,
+    folder: Path,
+    executor: ExecutorKind,
+    workers: int,
+    scheduler: str | None,
+    progress: bool,
+) -> ModelSpec:
+    """``model`` with the path of its trained reduction in its options (trained when missing)."""
+    training = model.reduction
+    if training is None:
+        return model
+    assert training.road is not None and training.speed_kph is not None
+    assert training.load is not None
+    plan = training.plan(
+        road=training.road, speed_kph=training.speed_kph, load=training.load,
+        start=training.start or 0.0, distance=training.distance or 1.0, sample_rate=2000.0,
+    )  # fmt: skip
+    path = ensure_reduction(
+        resolve_tire(model.tire), model.options, plan, training.settings(), folder / "reduction",
+        executor=executor, workers=workers, scheduler=scheduler, progress=progress,
+    )  # fmt: skip
+    return dataclasses.replace(
+        model, options={**model.options, "reduction": str(path)}, reduction=None
+    )
 
 
 # ------------------------------------------------------------------------------ published values
@@ -482,7 +567,8 @@ def _our_value(
         if item.static_rig:
             found = results.get((item.model, item.static_rig))
             static = None if found is None else _first_table(item, found)
-        return _metric(item.metric, table, static, item.scale)
+        at = item.at.get("slip_ratio") if item.at else None
+        return _metric(item.metric, table, static, item.scale, at)
     if item.at:
         ((column, value),) = item.at.items()
         order = np.argsort(table[column].to_numpy())
@@ -495,8 +581,24 @@ def _our_value(
     return float(table[item.column].iloc[row]) * item.scale, ""
 
 
+def _pair(
+    kappa: FloatArray, driving: IntArray, braking: IntArray, at: float | None
+) -> tuple[int, int]:
+    """Rows of the driving and braking slip ``+-at`` (default: the largest of each side)."""
+    if at is None:
+        return int(driving[np.argmax(kappa[driving])]), int(braking[np.argmin(kappa[braking])])
+    up, down = np.flatnonzero(np.isclose(kappa, at)), np.flatnonzero(np.isclose(kappa, -at))
+    if up.size == 0 or down.size == 0:
+        raise ValueError(f"the sweep has no slip ratios +-{at:g}")
+    return int(up[0]), int(down[0])
+
+
 def _metric(
-    name: str, sweep: pd.DataFrame, static: pd.DataFrame | None, scale: float
+    name: str,
+    sweep: pd.DataFrame,
+    static: pd.DataFrame | None,
+    scale: float,
+    at: float | None = None,
 ) -> tuple[float | str, str]:
     kappa = sweep["slip_ratio"].to_numpy()
     fx = sweep["Fx"].to_numpy()
@@ -521,7 +623,7 @@ def _metric(
             f"slip grid: {grid} %"
         )
     if name == "asymmetry":
-        up, down = driving[np.argmax(kappa[driving])], braking[np.argmin(kappa[braking])]
+        up, down = _pair(kappa, driving, braking, at)
         return (float(fx[up] / abs(fx[down])),
                 f"Fx {fx[up]:.0f} N at {100 * kappa[up]:+g} %, {fx[down]:.0f} N at "
                 f"{100 * kappa[down]:+g} %")  # fmt: skip
@@ -535,9 +637,76 @@ def _metric(
         reference = float(np.interp(deflection, static["deflection"], static["Fz"]))
         note = f"{free:.0f} N rolling, {reference:.0f} N static at {deflection * 1e3:g} mm"
         return (free - reference) * scale, note
-    up, down = driving[np.argmax(kappa[driving])], braking[np.argmin(kappa[braking])]
+    up, down = _pair(kappa, driving, braking, at)
     note = f"at {100 * kappa[down]:+g} / {100 * kappa[up]:+g} %, Fz {free:.0f} N free"
     return f"{fz[down] - free:+.0f} N braking / {fz[up] - free:+.0f} N driving", note
+
+
+# ------------------------------------------------------------------------------ summaries
+
+#: Modes a summary lists.
+SUMMARY_MODES = 3
+
+
+def summarise(rig_type: str, tables: Mapping[str, pd.DataFrame]) -> dict[str, float]:
+    """The headline numbers of one result, by the kind of rig (not the kind of model).
+
+    ``StaticLoad``: ``Fz`` [N], ``radial_stiffness`` [N/m], ``contact_length`` [m] and
+    ``deflection`` [m] at the last point. ``FreeRolling``: ``effective_rolling_radius`` [m] and
+    ``omega_free`` [rad/s]. ``SlipSweep``: the largest ``|Fx|`` [N] and its share of ``Fz``.
+    ``Modal``: the first :data:`SUMMARY_MODES` frequencies [Hz]. ``RoadRun``: the peak-to-peak
+    of ``Fz`` and ``Fx`` [N] and the frequency of the largest peak of the ``Fz`` spectrum [Hz]
+    (amplitude spectrum of the record without its mean, 2 Hz up).
+    """
+    first = next(iter(tables.values()))
+    if rig_type == "StaticLoad":
+        last = first.iloc[-1]
+        names = ("Fz", "deflection", "radial_stiffness", "contact_length")
+        return {name: float(last[name]) for name in names if name in first}
+    if rig_type == "FreeRolling":
+        row = first.iloc[0]
+        return {name: float(row[name]) for name in ("effective_rolling_radius", "omega_free")}
+    if rig_type == "SlipSweep":
+        peak = int(np.argmax(np.abs(first["Fx"].to_numpy())))
+        return {
+            "Fx_peak": float(first["Fx"].iloc[peak]),
+            "Fx_over_Fz": float(first["Fx"].iloc[peak] / first["Fz"].iloc[peak]),
+        }
+    if rig_type == "Modal":
+        frequencies = first["frequency"].to_numpy()[:SUMMARY_MODES]
+        return {f"mode_{k + 1}": float(f) for k, f in enumerate(frequencies)}
+    if rig_type == "RoadRun":
+        from tiremodels.signals import amplitude_spectrum, find_peak
+
+        values: dict[str, float] = {}
+        for name in ("Fz", "Fx"):
+            signal = first[name].to_numpy()
+            values[f"{name}_peak_to_peak"] = float(np.ptp(signal))
+        t = first["t"].to_numpy()
+        if len(t) > 16:
+            rate = (len(t) - 1) / (t[-1] - t[0])
+            spectrum = amplitude_spectrum(first["Fz"].to_numpy() - first["Fz"].mean(), rate)
+            values["Fz_peak_frequency"] = float(find_peak(spectrum, f_min=2.0).frequency)
+        return values
+    return {}
+
+
+def summary_table(
+    spec: RigStudySpec, results: Mapping[tuple[str, str], Mapping[str, Any]]
+) -> pd.DataFrame:
+    """One row per model: ``<rig>: <metric>`` columns from :func:`summarise`, and wall times."""
+    rows = []
+    for model in spec.models:
+        row: dict[str, Any] = {"model": model.name}
+        for rig in spec.rigs:
+            result = results.get((model.name, rig.name))
+            if result is None:
+                continue
+            for metric, value in summarise(rig.rig, result["tables"]).items():
+                row[f"{rig.name}: {metric}"] = value
+            row[f"{rig.name}: wall time [s]"] = float(result["info"].get("wall_time", np.nan))
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 # ------------------------------------------------------------------------------ report
@@ -548,7 +717,10 @@ _PLOTS: dict[str, tuple[str, tuple[str, ...], str, tuple[str, ...], float, tuple
                    ("Fz [N]", "radial stiffness [N/mm]"), 1e3, (1.0, 1e-3)),
     "SlipSweep": ("slip_ratio", ("Fx", "Fz"), "slip ratio [%]", ("Fx [N]", "Fz [N]"),
                   100.0, (1.0, 1.0)),
+    "RoadRun": ("x", ("Fz", "Fx"), "road position [m]", ("Fz [N]", "Fx [N]"), 1.0, (1.0, 1.0)),
 }  # fmt: skip
+#: Longest table shown on the page; longer ones (time histories) are in ``OUT/results/`` only.
+MAX_SHOWN_ROWS = 60
 
 
 def _figure(rig_type: str, curves: Sequence[tuple[str, pd.DataFrame]]) -> Figure | None:
@@ -576,6 +748,12 @@ def _report(
     published: pd.DataFrame,
 ) -> Report:
     report = Report(spec.title, spec.description)
+    summary = summary_table(spec, results)
+    report.add_section("Summary")
+    report.add_table(
+        "summary", summary.set_index("model").T.reset_index(names="rig: metric"),
+        "Headline numbers of every (model, rig), SI units (tiremodels.rigstudy.summarise).",
+    )  # fmt: skip
     if len(published):
         report.add_section("Against the published numbers")
         report.add_table("published", published, "Ours, published, difference.")
@@ -607,14 +785,15 @@ def _report(
                 result = results.get((model.name, rig_name))
                 if result is None:
                     continue
+                wall = result["info"].get("wall_time", float("nan"))
                 for table_name, table in result["tables"].items():
-                    if table_name == "pressure":
+                    caption = f"{model.name}, {rig_name} ({table_name}); {wall:.1f} s"
+                    if table_name == "pressure" or len(table) > MAX_SHOWN_ROWS:
+                        report.add_text(f"{caption}: {len(table)} rows, in results/ "
+                                        f"({table_name}.csv).")  # fmt: skip
                         continue
                     name = f"{_slug(model.name)}-{_slug(rig_name)}-{table_name}".lower()
-                    wall = result["info"].get("wall_time", float("nan"))
-                    report.add_table(
-                        name, table, f"{model.name}, {rig_name} ({table_name}); {wall:.1f} s"
-                    )
+                    report.add_table(name, table, caption)
     report.add_section("Runs")
     columns = [c for c in ("model", "rig", "rig_type", "status", "run_time", "error") if c in runs]
     report.add_table("runs", runs[columns], "Every (model, rig) with its wall time [s].")

@@ -85,7 +85,7 @@ class RollingSettings:
     window: float = math.radians(35.0)
     tolerance: float = 1e-6
     drift_tolerance: float = 5e-3
-    max_corrections: int = 6
+    max_corrections: int = 8
     contraction: float = 0.9
     branch_workers: int = 1
 
@@ -405,7 +405,9 @@ class RollingProblem:
         Raises
         ------
         RuntimeError
-            When the pitch average still drifts after ``max_corrections`` corrections.
+            When, after ``max_corrections`` corrections, the force is still more than
+            ``ACCEPTABLE_MISS`` tolerances from its estimated limit (within that, the cycle is
+            returned with a warning and its ``remaining``).
         """
         require_positive("rolling_radius", rolling_radius, "m")
         settings = self.settings
@@ -434,7 +436,16 @@ class RollingProblem:
             if (second - first) * drift > 0.0 and abs(drift) < abs(second - first):
                 contraction = min(max(drift / (second - first), MIN_CONTRACTION), MAX_CONTRACTION)
             remaining = drift * contraction / (1.0 - contraction)  # Aitken: F_inf - F [N]
-            if abs(remaining) <= tolerance:
+            last = correction == settings.max_corrections
+            if last and abs(remaining) <= ACCEPTABLE_MISS * tolerance:
+                logger.warning(
+                    "rolling at rho = %.2f mm: Fx %.1f N is still %.1f N from its limit after "
+                    "%d wind-up corrections (tolerance %.1f N); kept (see RollingCycle.remaining)",
+                    rolling_radius * 1e3, third, remaining, correction, tolerance,
+                )  # fmt: skip
+            if abs(remaining) <= tolerance or (
+                last and abs(remaining) <= ACCEPTABLE_MISS * tolerance
+            ):
                 return RollingCycle(
                     history=pd.DataFrame(history),
                     Fx=third,
@@ -467,6 +478,9 @@ class RollingProblem:
         )
 
 
+#: A run that has used all its corrections is kept, with a warning, when its estimated
+#: distance from the limit is within this many tolerances; beyond, it raises.
+ACCEPTABLE_MISS = 5.0
 #: Pitches rolled between wind-up corrections: three pitch means give the geometric limit.
 MEASURED_PITCHES = 3
 #: Share of the first wind-up correction: the force keeps moving in the pitch after a wind-up
