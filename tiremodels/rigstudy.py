@@ -741,6 +741,24 @@ def _figure(rig_type: str, curves: Sequence[tuple[str, pd.DataFrame]]) -> Figure
     return figure
 
 
+def _shape_figure(shape: pd.DataFrame) -> Figure:
+    """Lines of a deformed shape (columns line, x, z, x0, z0 [m]), whole and the bottom."""
+    figure = Figure(figsize=(10.0, 4.6), layout="constrained")
+    whole, bottom = figure.subplots(1, 2)
+    for axis in (whole, bottom):
+        for _, line in shape.groupby("line", sort=False):
+            axis.plot(line["x0"] * 1e3, line["z0"] * 1e3, color="0.8", lw=0.8)
+            axis.plot(line["x"] * 1e3, line["z"] * 1e3, color="C0", lw=1.0)
+        axis.set_aspect("equal")
+        axis.set_xlabel("x [mm]")
+        axis.set_ylabel("z [mm]")
+    low = float(shape["z0"].min()) * 1e3
+    bottom.set_xlim(-150.0, 150.0)
+    bottom.set_ylim(low - 10.0, low + 160.0)
+    bottom.set_title("bottom")
+    return figure
+
+
 def _report(
     spec: RigStudySpec,
     runs: pd.DataFrame,
@@ -780,6 +798,15 @@ def _report(
         figure = _figure(rig_type, curves)
         if figure is not None and curves:
             report.add_figure(_slug(rig_type).lower(), figure, f"{rig_type}: every model and rig.")
+        for model in spec.models:
+            for _, rig_name in entries:
+                result = results.get((model.name, rig_name))
+                shape = None if result is None else result["info"].get("shape")
+                if shape:
+                    name = f"shape-{_slug(model.name)}-{_slug(rig_name)}".lower()
+                    report.add_figure(name, _shape_figure(pd.DataFrame(shape)),
+                                      f"{model.name}, {rig_name}: deformed shape (grey: "
+                                      "unloaded), true scale.")  # fmt: skip
         for model in spec.models:
             for _, rig_name in entries:
                 result = results.get((model.name, rig_name))

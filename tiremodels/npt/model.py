@@ -423,6 +423,28 @@ class NPTTire(TireModel):
             )  # fmt: skip
         return pd.DataFrame(rows)
 
+    def _shape(self, state: PressedState) -> pd.DataFrame:
+        """The deformed outline of a press: tread surface and spoke mid-lines, in order.
+
+        Columns ``line`` (``"tread_surface"`` or ``"spoke_<k>"``), ``x``, ``z`` [m] (deformed,
+        axle at the origin, road at ``z = -R + deflection``) and ``x0``, ``z0`` (reference).
+        """
+        mesh = self.system.npt.mesh
+        u = state.u.reshape(-1, 2)
+        frames = []
+        names = ["tread_surface"] + [f"spoke_{k}" for k in range(self.system.npt.spoke_count)]
+        for name in names:
+            nodes = np.asarray(mesh.node_sets[name])
+            if name == "tread_surface":
+                nodes = np.append(nodes, nodes[0])  # a closed line
+            x0, z0 = mesh.nodes[nodes, 0], mesh.nodes[nodes, 1]
+            frames.append(
+                pd.DataFrame(
+                    {"line": name, "x": x0 + u[nodes, 0], "z": z0 + u[nodes, 1], "x0": x0, "z0": z0}
+                )
+            )
+        return pd.concat(frames, ignore_index=True)
+
     def _press_to_load(self, load: float, start: PressedState | None) -> PressedState:
         """Newton on the deflection for ``Fz = load`` [N], with the linearised stiffness."""
         system = self.system
@@ -499,8 +521,11 @@ class NPTTire(TireModel):
                 "of the blocks)",
                 "pressure": "node force over tributary length x tread width x coverage: the "
                 "pressure on the blocks",
+                "shape_note": "info['shape']: the deformed tread surface and spoke mid-lines at "
+                "the last point; info['markers']: spoke markers at every point",
                 "deflection": "road raised above the unloaded tread bottom, hub held",
                 "markers": pd.DataFrame(marker_rows),
+                "shape": self._shape(state) if state is not None else None,
             },
         )
 
