@@ -137,3 +137,46 @@ def test_slip_metrics_read_a_sweep() -> None:
     assert lower == pytest.approx(3500.0 - 3600.0)
     rise, _ = _metric("Fz_rise", sweep, None, 1.0)
     assert rise == "+400 N braking / +300 N driving"
+
+
+def test_the_bundled_cross_fidelity_study_runs_every_rig_on_the_pneumatic_models() -> None:
+    spec = load_study("cross_fidelity")
+    assert isinstance(spec, RigStudySpec)
+    runs = {(task.labels["model"], task.labels["rig"]) for task in spec.tasks()}
+    pneumatic = {m.name for m in spec.models if m.fidelity != "npt"}
+    assert {"rigid ring", "FE", "reduced FE"} == pneumatic
+    for model in pneumatic:
+        assert {rig for m, rig in runs if m == model} == {rig.name for rig in spec.rigs}
+    assert {rig for m, rig in runs if m == "X-Tweel UTV (NPT)"} == {"static"}
+    reduced = next(m for m in spec.models if m.fidelity == "fe-mem")
+    assert reduced.reduction is not None and reduced.reduction.speed_kph == 30.0
+
+
+TWO_MODELS = """
+[study]
+kind = "rigs"
+name = "two"
+[[models]]
+name = "thin spokes"
+fidelity = "npt"
+parameters = { spoke_thickness = 1.5e-3 }
+[[models]]
+name = "thick spokes"
+fidelity = "npt"
+parameters = { spoke_thickness = 1.9e-3 }
+[[rigs]]
+name = "press"
+rig = "StaticLoad"
+deflections = [0.01, 0.02]
+"""
+
+
+def test_two_models_share_one_figure_per_rig_and_a_summary(tmp_path: Path) -> None:
+    file = tmp_path / "two.toml"
+    file.write_text(TWO_MODELS)
+    result = run_study(file, tmp_path / "out", progress=False)
+    assert (tmp_path / "out" / "figures" / "press.png").is_file()
+    summary = pd.read_csv(tmp_path / "out" / "tables" / "summary.csv").set_index("rig: metric")
+    stiffness = summary.loc["press: radial_stiffness"].astype(float)
+    assert stiffness["thick spokes"] > stiffness["thin spokes"]
+    assert result.reused == 0 and len(result.runs) == 2

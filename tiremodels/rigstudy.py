@@ -723,7 +723,9 @@ _PLOTS: dict[str, tuple[str, tuple[str, ...], str, tuple[str, ...], float, tuple
 MAX_SHOWN_ROWS = 60
 
 
-def _figure(rig_type: str, curves: Sequence[tuple[str, pd.DataFrame]]) -> Figure | None:
+def _figure(
+    rig_type: str, curves: Sequence[tuple[str, pd.DataFrame]], title: str = ""
+) -> Figure | None:
     if rig_type not in _PLOTS:
         return None
     x, ys, xlabel, ylabels, xs, yss = _PLOTS[rig_type]
@@ -733,11 +735,14 @@ def _figure(rig_type: str, curves: Sequence[tuple[str, pd.DataFrame]]) -> Figure
         for label, table in curves:
             if x in table and y in table and len(table) > 1:
                 ordered = table.sort_values(x)
-                axis.plot(ordered[x] * xs, ordered[y] * ys_, marker="o", ms=3, label=label)
+                marker = "o" if len(table) <= MAX_SHOWN_ROWS else None
+                axis.plot(ordered[x] * xs, ordered[y] * ys_, marker=marker, ms=3, label=label)
         axis.set_xlabel(xlabel)
         axis.set_ylabel(ylabel)
         axis.grid(alpha=0.3)
     np.atleast_1d(axes)[0].legend(fontsize=8)
+    if title:
+        figure.suptitle(title)
     return figure
 
 
@@ -786,18 +791,26 @@ def _report(
         by_type.setdefault(rig.rig, []).append(("", rig.name))
     for rig_type, entries in by_type.items():
         report.add_section(rig_type)
-        curves = []
-        for model in spec.models:
-            for _, rig_name in entries:
-                result = results.get((model.name, rig_name))
-                if result is None:
-                    continue
-                first = next(iter(result["tables"].values()))
-                label = rig_name if len(spec.models) == 1 else f"{model.name}: {rig_name}"
-                curves.append((label, first))
-        figure = _figure(rig_type, curves)
-        if figure is not None and curves:
-            report.add_figure(_slug(rig_type).lower(), figure, f"{rig_type}: every model and rig.")
+        # one model: its rigs of a kind overlaid; several: one figure per rig, the models on it
+        groups = (
+            [(rig_type, [name for _, name in entries])]
+            if len(spec.models) == 1
+            else [(rig_name, [rig_name]) for _, rig_name in entries]
+        )
+        for title, rig_names in groups:
+            curves = []
+            for model in spec.models:
+                for rig_name in rig_names:
+                    result = results.get((model.name, rig_name))
+                    if result is None:
+                        continue
+                    first = next(iter(result["tables"].values()))
+                    label = rig_name if len(spec.models) == 1 else model.name
+                    curves.append((label, first))
+            figure = _figure(rig_type, curves, title)
+            if figure is not None and curves:
+                what = "every rig" if len(spec.models) == 1 else "every model"
+                report.add_figure(_slug(title).lower(), figure, f"{title}: {what}.")
         for model in spec.models:
             for _, rig_name in entries:
                 result = results.get((model.name, rig_name))
