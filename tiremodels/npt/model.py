@@ -551,7 +551,8 @@ class NPTTire(TireModel):
         A secant search on ``rho = V / Omega`` [m], started at ``R - delta / 3`` and, for the
         second point, the first one moved by ``F_x / (30 F_z)`` times ``rho`` (a slip stiffness
         of 30 ``F_z`` per unit slip, the order of the wheel's, measured), each rolling run
-        continued from the last. Converged when ``|F_x|`` is below the drift tolerance. The
+        continued from the last. Converged when ``|F_x|`` is below twice the steady tolerance
+        (``rolling.drift_tolerance F_z``). The
         result is kept on the model (rolling is quasi-static, so it holds for every speed).
 
         Returns
@@ -644,7 +645,7 @@ class NPTTire(TireModel):
             points.update({int(i): point for i, point in zip(branch, outcome, strict=True)})
         n = problem.settings.steps_per_pitch
         free_point = _Point.of(free, n)
-        rows, drift, sliding = [], [], []
+        rows, remaining, sliding = [], [], []
         for index, ratio in enumerate(ratios):
             point = points.get(index, free_point)
             rows.append(
@@ -657,7 +658,7 @@ class NPTTire(TireModel):
                     "deflection": pressed.deflection,
                 }
             )
-            drift.append(point.remaining)
+            remaining.append(point.remaining)
             sliding.append(point.sliding)
         return SlipSweepResult(
             rig=rig,
@@ -668,7 +669,7 @@ class NPTTire(TireModel):
                 "ratio's steady cycle averaged over a spoke pitch (npt.rolling)",
                 "effective_rolling_radius": effective,
                 "static_Fz": static_force,
-                "remaining": drift,
+                "remaining": remaining,
                 "sliding": sliding,
                 "rolling_steps": int(len(free.history) + sum(p.steps for p in points.values())),
                 "branch_workers": self.rolling.branch_workers,

@@ -18,15 +18,16 @@ settles into:
   tangential penalty ``k_t`` and a return map on ``|f_t| <= mu f_n`` with the friction force of
   the previous increment as history, so the force depends on the slip path, not on a slip rate;
 * the forces are averaged over one spoke pitch, the period of the steady cycle, once the cycle
-  no longer drifts.
+  is estimated to be within a tolerance of its limit.
 
 The slow part of the transient is the wind-up of the shear band against the hub: the spokes
 make the wheel torsionally soft, so the longitudinal force relaxes towards its steady value by
 only about 10 % per pitch (a relaxation length of about 1 m). Rather than rolling for several
-revolutions, :meth:`RollingProblem.steady` shoots for the steady wind-up: after two pitches it
-extrapolates the drift of the pitch average geometrically, turns the hub against the stuck
+revolutions, :meth:`RollingProblem.steady` shoots for the steady wind-up: after three pitches
+it extrapolates their means geometrically (Aitken), turns the hub against the stuck
 patch by the angle that moves the force there (the wind-up stiffness ``dFx/dpsi`` measured by
-the same kind of step) and rolls on, until the pitch average drifts less than a tolerance.
+the same kind of step) and rolls on, until the extrapolated distance of the pitch average from
+its limit is below a tolerance.
 
 Sign conventions: wheel plane, x forward, z up (ISO-W); the road's force on the tire ``F_x > 0``
 forward (driving), ``F_z > 0`` pressing; hub rotation positive when the wheel rolls forward.
