@@ -2,8 +2,9 @@
 
 A rig study (``[study] kind = "rigs"``) runs named virtual tests (``[[rigs]]``: any rig of
 :mod:`tiremodels.rigs` with its fields) on named models (``[[models]]``: a registered fidelity
-with its options and parameters) and writes a report: one figure per kind of rig with every
-(model, rig) overlaid, every result table, and a table that sets our numbers beside published
+with its options and parameters) and writes a report: one figure per rig with every model
+overlaid (with one model, one figure per kind of rig), a summary of every (model, rig), every
+result table, and a table that sets our numbers beside published
 ones (``[[published]]``: a column of a result, read at a row or interpolated at a value of
 another column, or a metric derived from a slip sweep), each with the difference or a verdict.
 Nothing here branches on model classes: a model answers the rigs it supports, and a rig it does
@@ -57,7 +58,10 @@ __all__ = [
     "RigStudyResult",
     "RigStudySpec",
     "parse_rig_study",
+    "published_table",
     "run_rig_study",
+    "summarise",
+    "summary_table",
 ]
 
 _RIGS: dict[str, type[Rig]] = {rig.__name__: rig for rig in ALL_RIGS}
