@@ -914,17 +914,22 @@ def build_model(
     """The base model of a study: ``cls.from_tir(tire, **options)`` of a registered fidelity.
 
     For ``"rigid-ring"`` the options are :class:`~tiremodels.rigidring.SolverOptions` fields
-    (``integrator`` defaults to ``"rk4"``), passed as ``from_tir(tire, solver=...)``.
+    (``integrator`` defaults to ``"rk4"``), passed as ``from_tir(tire, solver=...)``. Without a
+    tire (``""``), a model that is not built from a tire file (the NPT) is ``cls(**options)``.
 
     Raises
     ------
     StudyError
-        When the fidelity has no ``from_tir``.
+        When the fidelity has no ``from_tir`` and a tire is given, or needs a tire and none is.
     """
     cls = registered_models()[fidelity]
     from_tir = getattr(cls, "from_tir", None)
+    if not str(tire):
+        if from_tir is not None:
+            raise StudyError(f"fidelity {fidelity!r} is built from a tire file: give one")
+        return cls(**options)
     if from_tir is None:
-        raise StudyError(f"fidelity {fidelity!r} cannot be built from a .tir file (no from_tir)")
+        raise StudyError(f"fidelity {fidelity!r} is not built from a tire file ({tire})")
     if fidelity == "rigid-ring":
         from tiremodels.rigidring import SolverOptions
 

@@ -90,16 +90,12 @@ class ModelSpec:
     rigs: tuple[str, ...] = ()
 
     def build(self) -> TireModel:
-        """The model, with the parameters: with a ``tire``, as the other studies build it
-        (:func:`tiremodels.comparison.build_model`: ``from_tir``, the rigid ring's options as
-        its ``SolverOptions``); without, ``cls(**options)``."""
-        cls = registered_models()[self.fidelity]
-        if self.tire:
-            from tiremodels.comparison import build_model
+        """The model, with the parameters, built as the other studies build it
+        (:func:`tiremodels.comparison.build_model`)."""
+        from tiremodels.comparison import build_model
 
-            model: TireModel = build_model(self.fidelity, resolve_tire(self.tire), self.options)
-        else:
-            model = cls(**self.options)
+        tire = resolve_tire(self.tire) if self.tire else ""
+        model = build_model(self.fidelity, tire, self.options)
         return model.with_parameters(**self.parameters) if self.parameters else model
 
 
@@ -790,16 +786,16 @@ def _report(
             report.add_section("Spoke markers")
             report.add_table("markers", table, f"Marker displacements [mm], spoke "
                              f"{spec.markers.spoke}; paper: {spec.markers.source}")  # fmt: skip
-    by_type: dict[str, list[tuple[str, str]]] = {}
+    by_type: dict[str, list[str]] = {}
     for rig in spec.rigs:
-        by_type.setdefault(rig.rig, []).append(("", rig.name))
+        by_type.setdefault(rig.rig, []).append(rig.name)
     for rig_type, entries in by_type.items():
         report.add_section(rig_type)
         # one model: its rigs of a kind overlaid; several: one figure per rig, the models on it
         groups = (
-            [(rig_type, [name for _, name in entries])]
+            [(rig_type, entries)]
             if len(spec.models) == 1
-            else [(rig_name, [rig_name]) for _, rig_name in entries]
+            else [(rig_name, [rig_name]) for rig_name in entries]
         )
         for title, rig_names in groups:
             curves = []
@@ -816,7 +812,7 @@ def _report(
                 what = "every rig" if len(spec.models) == 1 else "every model"
                 report.add_figure(_slug(title).lower(), figure, f"{title}: {what}.")
         for model in spec.models:
-            for _, rig_name in entries:
+            for rig_name in entries:
                 result = results.get((model.name, rig_name))
                 shape = None if result is None else result["info"].get("shape")
                 if shape:
@@ -825,7 +821,7 @@ def _report(
                                       f"{model.name}, {rig_name}: deformed shape (grey: "
                                       "unloaded), true scale.")  # fmt: skip
         for model in spec.models:
-            for _, rig_name in entries:
+            for rig_name in entries:
                 result = results.get((model.name, rig_name))
                 if result is None:
                     continue

@@ -407,10 +407,10 @@ def _base_model(fidelity: str, tire: str, integrator: str, options: str = "{}") 
     cls = registered_models()[fidelity]
     from_tir = getattr(cls, "from_tir", None)
     model_options = json.loads(options)
-    if from_tir is None:
-        if tire:
-            raise StudyError(f"fidelity {fidelity!r} is not built from a tire file ({tire})")
-        return cls(**model_options)  # the model's own defaults (the NPT)
+    if from_tir is None:  # the NPT: built from its own defaults
+        from tiremodels.comparison import build_model
+
+        return build_model(fidelity, tire, model_options)
     if fidelity == "rigid-ring":
         from tiremodels.rigidring import SolverOptions
 
@@ -451,7 +451,7 @@ def evaluate(job: Evaluation) -> dict[str, float]:
     if job.response == "footprint":
         return footprint_responses(
             model,
-            list(job.response_options.get("responses", ("radial_stiffness", "contact_area"))),
+            response_names("footprint", job.response_options),
             load=None if job.deflection is not None else job.load,
             deflection=job.deflection,
             speed=job.speed_kph / 3.6,

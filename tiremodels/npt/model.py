@@ -535,8 +535,9 @@ class NPTTire(TireModel):
         self, load: float | None, deflection: float | None
     ) -> tuple[RollingProblem, RollingState, PressedState, float]:
         """The press the wheel rolls at, its rolling problem, start state and wind-up stiffness."""
-        pressed = self._press_to_load(load, None) if load is not None else None
-        if pressed is None:
+        if load is not None:
+            pressed = self._press_to_load(load, None)
+        else:
             assert deflection is not None
             pressed = self.press(deflection)
         problem = self.system.rolling_problem(pressed.deflection, self.rolling)
@@ -571,10 +572,12 @@ class NPTTire(TireModel):
         # the first point only steers the secant: a looser steady state will do
         cycle = problem.steady(state, rho, wind, static_force, loosen=FIRST_POINT_LOOSENING)
         points = [(rho, cycle.Fx)]
-        for _ in range(FREE_ROLLING_EVALUATIONS):
+        for evaluation in range(FREE_ROLLING_EVALUATIONS + 1):
             if abs(cycle.Fx) <= tolerance:
                 self._free_rolling_cache[key] = (cycle, pressed, problem, wind)
                 return cycle, pressed, problem, wind
+            if evaluation == FREE_ROLLING_EVALUATIONS:
+                break
             if len(points) == 1:
                 rho = rho * (1.0 + cycle.Fx / (INITIAL_SLIP_STIFFNESS * static_force))
             else:

@@ -35,6 +35,7 @@ forward (driving), ``F_z > 0`` pressing; hub rotation positive when the wheel ro
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from dataclasses import dataclass, field
@@ -548,11 +549,4 @@ def _ordered_window(
 
 def _with_nodes(contact: RoadContact, nodes: IntArray) -> RoadContact:
     """``contact`` with other candidate nodes (an ordered chain)."""
-    return RoadContact(
-        road=contact.road,
-        nodes=nodes,
-        penalty=contact.penalty,
-        road_offset=contact.road_offset,
-        thickness=contact.thickness,
-        penalty_smoothing=contact.penalty_smoothing,
-    )
+    return dataclasses.replace(contact, nodes=nodes)
