@@ -122,7 +122,7 @@ def _run_cleat(args: argparse.Namespace) -> int:
         )
     result = model.run(rig)
     assert isinstance(result, RoadRunResult)
-    modes = model.run(Modal(load=args.load, speed=speed)).modes  # type: ignore[attr-defined]
+    modes = model.run(Modal(load=args.load, speed=speed, rim="free")).modes  # type: ignore[attr-defined]
     table = result.timeseries
     export = table[
         ["t", "x", "Fx", "Fz", "My", "contact_normal_force", "effective_height", "effective_slope"]

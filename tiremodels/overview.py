@@ -173,7 +173,7 @@ def _rigid_ring_section(report: Report, tires: dict[str, TireProperties]) -> Non
     for name, properties in tires.items():
         model = RigidRingTire(properties, solver=SolverOptions(integrator="rk4"))
         load = properties.value("FNOMIN")
-        table = model.run(Modal(load=load)).modes  # type: ignore[attr-defined]
+        table = model.run(Modal(load=load, rim="free")).modes  # type: ignore[attr-defined]
         modes.extend(
             {"tire": name, "load_N": load, "mode": row["label"], "frequency_Hz": row["frequency"],
              "damping_ratio": row["damping_ratio"]}

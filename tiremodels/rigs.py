@@ -427,12 +427,17 @@ class Modal(Rig):
         Vertical load [N] on a flat road; None for the free (unloaded) tire.
     max_frequency : float
         Highest frequency of interest [Hz], > 0.
+    rim : {"fixed", "free"}
+        ``"fixed"``: the rim is clamped (the condition of the ``.tir`` FREQ_LONG and
+        FREQ_WINDUP, and of the FE models); ``"free"``: the rim may turn about the axle (a
+        rigid-ring model then shows an in-phase rotation besides the wind-up mode).
     """
 
     label: ClassVar[str] = "modal"
     speed: float = 0.0
     load: float | None = None
     max_frequency: float = 400.0
+    rim: Literal["fixed", "free"] = "fixed"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "speed", require_non_negative("speed", self.speed, "m/s"))
@@ -441,11 +446,15 @@ class Modal(Rig):
         object.__setattr__(
             self, "max_frequency", require_positive("max_frequency", self.max_frequency, "Hz")
         )
+        require_choice("rim", self.rim, ("fixed", "free"))
 
     def describe(self) -> str:
         """Return a one-line description."""
         state = "unloaded" if self.load is None else f"Fz = {self.load:.0f} N"
-        return f"modal, {state}, {self.speed * 3.6:g} km/h, up to {self.max_frequency:g} Hz"
+        return (
+            f"modal, {state}, {self.speed * 3.6:g} km/h, rim {self.rim}, "
+            f"up to {self.max_frequency:g} Hz"
+        )
 
 
 # --------------------------------------------------------------------------------------------

@@ -254,14 +254,16 @@ save(fig, "enveloping")
 #
 # `Modal` linearises the ring about its static state on a flat road (axle held) and returns
 # the undamped natural frequencies $|\lambda|/2\pi$, the damping ratios and a label from
-# where the mode's kinetic energy sits.
+# where the mode's kinetic energy sits. The rim is left free to turn (`rim="free"`), as in the
+# road runs below; the default `rim="fixed"` clamps it, the condition of the `.tir`
+# frequencies.
 
 # %%
-modes = tire.run(Modal(load=LOAD)).modes
+modes = tire.run(Modal(load=LOAD, rim="free")).modes
 print("standing, 4000 N:")
 print(modes.to_string(index=False, float_format="{:.3f}".format))
 high_speed = 60.0 / 3.6
-modes_rolling = tire.run(Modal(load=LOAD, speed=high_speed)).modes
+modes_rolling = tire.run(Modal(load=LOAD, speed=high_speed, rim="free")).modes
 print("\nrolling at 60 km/h, 4000 N:")
 print(modes_rolling.to_string(index=False, float_format="{:.3f}".format))
 
@@ -469,7 +471,7 @@ for column, band in (("Fz", (50.0, 150.0)), ("Fx", (15.0, 50.0)), ("Fx", (50.0, 
 
 # %%
 stiffer = tire.with_parameters(FREQ_LONG=90.0)
-stiffer_modes = stiffer.run(Modal(load=LOAD, speed=high_speed)).modes
+stiffer_modes = stiffer.run(Modal(load=LOAD, speed=high_speed, rim="free")).modes
 print("Modal at 60 km/h with FREQ_LONG = 90 Hz:")
 print(stiffer_modes.to_string(index=False, float_format="{:.3f}".format))
 stiffer_high = stiffer.run(high_rig).timeseries

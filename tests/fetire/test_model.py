@@ -200,6 +200,8 @@ def test_options_and_parameters_are_validated(tire: FETire) -> None:
         tire.run(StaticLoad(loads=(LOAD,), camber=0.02))
     with pytest.raises(UnsupportedRigSettingError, match="axle"):
         tire.run(RoadRun(road=FlatRoad(), speed=SPEED, load=LOAD, duration=0.01, axle="free"))
+    with pytest.raises(UnsupportedRigSettingError, match="rim"):
+        tire.run(Modal(rim="free"))
 
 
 def test_with_options_returns_a_new_model(tire: FETire) -> None:

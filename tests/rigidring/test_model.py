@@ -87,16 +87,29 @@ def test_unloaded_belt_modes_are_the_tir_frequencies(tire: RigidRingTire) -> Non
     assert modes.loc["fore-aft", "damping_ratio"] == pytest.approx(0.04881, rel=1e-6)
 
 
-def test_loaded_modes_include_fore_aft_and_both_rotations(tire: RigidRingTire) -> None:
+def test_loaded_modes_with_a_free_rim_include_both_rotations(tire: RigidRingTire) -> None:
     for speed in (0.0, 60 / 3.6):
-        labels = list(tire.run(Modal(load=4000.0, speed=speed)).modes["label"])
+        labels = list(tire.run(Modal(load=4000.0, speed=speed, rim="free")).modes["label"])
         assert sorted(labels) == ["fore-aft", "in-phase rotation", "vertical", "wind-up"]
+
+
+def test_a_fixed_rim_leaves_one_rotation_the_tir_wind_up_frequency(tire: RigidRingTire) -> None:
+    loaded = tire.run(Modal(load=4000.0)).modes
+    assert len(loaded) == 3 and "in-phase rotation" not in set(loaded["label"])
+    assert "vertical" in set(loaded["label"])  # fore-aft and rotation mix through the tread
+    # unloaded, rim clamped: sqrt(c_bt / I_b) is FREQ_WINDUP (TNO 205/60R15: 67.73 Hz)
+    unloaded = tire.run(Modal()).modes.set_index("label")
+    assert unloaded.loc["wind-up", "frequency"] == pytest.approx(67.73, rel=1e-6)
+    assert unloaded.loc["wind-up", "damping_ratio"] == pytest.approx(0.05157, rel=1e-6)
+    free = tire.run(Modal(rim="free")).modes.set_index("label")
+    assert free.loc["wind-up", "frequency"] > 67.73 * 1.05  # the rim turns against the belt
 
 
 def test_in_phase_rotation_frequency_falls_as_rim_inertia_rises(tire: RigidRingTire) -> None:
     # REFERENCE 2.3: in-phase rotational mode 20-33 Hz for rim inertia 2.0-0.5 kg m^2
     def in_phase(inertia: float) -> float:
-        modes = tire.with_parameters(rim_inertia=inertia).run(Modal(load=4000.0)).modes
+        modes = tire.with_parameters(rim_inertia=inertia).run(Modal(load=4000.0, rim="free"))
+        modes = modes.modes
         return float(modes.loc[modes["label"] == "in-phase rotation", "frequency"].iloc[0])
 
     light, heavy = in_phase(0.5), in_phase(2.0)
@@ -192,7 +205,7 @@ def test_at_60_kph_axle_forces_ring_at_the_models_own_frequencies(tire: RigidRin
     run = _cleat_run(tire, 60.0)
     after = run[run["x"] > 1.25]  # free ringing once past the cleat
     rate = 2000.0
-    modes = tire.run(Modal(load=4000.0, speed=60 / 3.6)).modes.set_index("label")
+    modes = tire.run(Modal(load=4000.0, speed=60 / 3.6, rim="free")).modes.set_index("label")
     for column, label in (("Fz", "vertical"), ("Fx", "fore-aft")):
         signal = after[column].to_numpy() - after[column].mean()
         spectrum = amplitude_spectrum(signal, rate, window="hann", pad_to=16 * len(signal))

@@ -300,6 +300,10 @@ class FETire(TireModel):
         )  # fmt: skip
 
     def _modal(self, rig: Modal) -> ModalResult:
+        if rig.rim != "fixed":
+            raise self._unsupported(
+                rig, f"rim = {rig.rim!r}", "the FE tire's rim is clamped (rim = 'fixed')"
+            )
         system = self.system
         omega = 0.0
         state: LoadedState | None = None

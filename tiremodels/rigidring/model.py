@@ -578,7 +578,10 @@ class RigidRingTire(TireModel):
         jac = np.asarray(
             ring_functions().jacobian(equilibrium.state, equilibrium.parameters, [0.0, 0.0, 0.0])
         )
-        keep = [DX, VDX, ZB, VZB, PHI, WB, WA, KAPPA]  # axle locked; s only moves along the road
+        # axle locked; s only moves along the road; a fixed rim keeps its spin (w_a out)
+        keep = [DX, VDX, ZB, VZB, PHI, WB, WA, KAPPA]
+        if rig.rim == "fixed":
+            keep.remove(WA)
         eigenvalues, eigenvectors = np.linalg.eig(jac[np.ix_(keep, keep)])
         constants = equilibrium.constants
         rows = []
@@ -603,7 +606,8 @@ class RigidRingTire(TireModel):
         )
         return ModalResult(
             rig=rig, model=self.describe(), modes=modes,
-            info={"linearised_about": "static (or steady rolling) state, axle locked",
+            info={"linearised_about": f"static (or steady rolling) state, axle locked, "
+                  f"rim {rig.rim}",
                   "frequency": "undamped natural frequency |lambda| / 2 pi"},
         )  # fmt: skip
 
@@ -990,17 +994,18 @@ def _mode_label(vector: NDArray[np.complex128], keep: list[int], constants: Ring
     """Name a mode by where its kinetic energy sits (velocity components of the eigenvector).
 
     Belt fore-aft, belt vertical, belt rotation or rim rotation, whichever holds most; a rotation
-    is "in-phase rotation" when belt and rim turn together, "wind-up" when against each other.
+    is "in-phase rotation" when belt and rim turn together, "wind-up" when against each other
+    (with the rim fixed, every rotation is a wind-up).
     """
     component = dict(zip(keep, vector, strict=True))
     energies = {
         "fore-aft": constants.belt_mass * abs(component[VDX]) ** 2,
         "vertical": constants.belt_mass * abs(component[VZB]) ** 2,
         "belt rotation": constants.belt_inertia * abs(component[WB]) ** 2,
-        "rim rotation": constants.rim_inertia * abs(component[WA]) ** 2,
+        "rim rotation": constants.rim_inertia * abs(component.get(WA, 0.0)) ** 2,
     }
     kind = max(energies, key=energies.__getitem__)
     if kind in ("fore-aft", "vertical"):
         return kind
-    in_phase = (component[WB] * np.conj(component[WA])).real > 0
+    in_phase = (component[WB] * np.conj(component.get(WA, 0.0))).real > 0  # fixed rim: none
     return "in-phase rotation" if in_phase else "wind-up"
