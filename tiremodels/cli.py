@@ -299,12 +299,84 @@ def _parser() -> argparse.ArgumentParser:
     study_list = study.add_parser("list", help="the bundled studies, with their kind")
     study_list.set_defaults(handler=_study_list)
 
+    calibrate = commands.add_parser(
+        "calibrate",
+        help="calibrate the rigid ring from another model's virtual tests, write a .tir",
+        description="Runs the virtual tests (static press, modes, cleat runs) on the reference "
+        "model, identifies the rigid ring's stiffness, contact length, modal, enveloping and "
+        "damping parameters, and writes FILE.tir and a fit report (FILE_report/). A fe-mem "
+        "reference is trained first on the fit's cleat run (kept in FILE_reduction/).",
+    )
+    calibrate.add_argument(
+        "--from-model", required=True, metavar="SPEC",
+        help="reference model FIDELITY:TIRE[:key=value,...], e.g. fe:205/55R16:mesh=coarse",
+    )  # fmt: skip
+    calibrate.add_argument("--out", required=True, help="the calibrated .tir file to write")
+    calibrate.add_argument(
+        "--prior", default=None,
+        help="ring to start from: .tir file or bundled size (default: the reference's tire)",
+    )  # fmt: skip
+    calibrate.add_argument("--report", default=None, help="report folder (default FILE_report)")
+    calibrate.add_argument("--load", type=float, default=4000.0, help="operating load [N]")
+    calibrate.add_argument(
+        "--fit-speed-kph", type=float, default=30.0, help="speed of the dynamic fit [km/h]"
+    )
+    calibrate.add_argument(
+        "--validation-speed-kph", type=float, default=60.0,
+        help="speed of the held-out cleat run [km/h]",
+    )  # fmt: skip
+    calibrate.set_defaults(handler=_calibrate)
+
     overview = commands.add_parser(
         "overview", help="report on the bundled tire files and the reference roads"
     )
     overview.add_argument("--out", default="report", help="report folder (default: report)")
     overview.set_defaults(handler=_overview)
     return parser
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from tiremodels.calibrate import CalibrationPlan, calibrate_ring
+    from tiremodels.calibrate.spec import build_reference, parse_model_spec
+    from tiremodels.data import resolve_tire
+    from tiremodels.rigidring import RigidRingTire, SolverOptions
+
+    spec = parse_model_spec(args.from_model)
+    out = Path(args.out)
+    if out.suffix.lower() != ".tir":
+        raise ValueError(f"--out {out}: expected a .tir file name")
+    if not out.parent.is_dir():
+        raise FileNotFoundError(f"--out {out}: the folder {out.parent} does not exist")
+    plan = CalibrationPlan(
+        load=args.load,
+        fit_speed_kph=args.fit_speed_kph,
+        validation_speed_kph=args.validation_speed_kph,
+    )
+    prior_tire = resolve_tire(args.prior if args.prior is not None else spec.tire)
+    prior = RigidRingTire.from_tir(prior_tire, solver=SolverOptions(integrator="rk4"))
+    reference = build_reference(spec, plan, out.with_name(f"{out.stem}_reduction"))
+    result = calibrate_ring(reference, prior, plan)
+    report = Path(args.report) if args.report is not None else out.with_name(f"{out.stem}_report")
+    result.write_report(report)
+    result.write_tir(out)
+    targets = result.targets
+    fitted = targets[targets["fitted"]]
+    worst = fitted.iloc[int(np.argmax(fitted["error_calibrated"].abs().to_numpy()))]
+    held = result.validation.set_index("metric")["calibrated"]
+    correlations = ", ".join(
+        f"{name} {value:.3f}" for name, value in held.items() if str(name).endswith("correlation")
+    )
+    print(f"wrote {out} ({len(result.values)} calibrated keys) and {report / 'report.html'}")
+    print(
+        f"largest error on a fitted target: {100 * worst['error_calibrated']:+.2f} % "
+        f"({worst['metric']}); {correlations}"
+    )
+    print(f"{result.wall_times['total']:.0f} s")
+    return 0
 
 
 def _configure_logging(verbose: int, quiet: bool) -> None:

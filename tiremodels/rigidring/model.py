@@ -80,7 +80,7 @@ from tiremodels.road import FlatRoad, Road
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["PreparedRun", "RigidRingTire", "Simulation", "SolverOptions"]
+__all__ = ["PreparedRun", "RigidRingTire", "ShootingInputs", "Simulation", "SolverOptions"]
 
 S, DX, VDX, ZA, VZA, ZB, VZB, PHI, WB, WA, KAPPA = range(len(STATE_NAMES))
 
@@ -182,6 +182,41 @@ class Simulation:
 
     table: pd.DataFrame
     effective_road: EffectiveRoad | None
+
+
+@dataclass(frozen=True, eq=False)
+class ShootingInputs:
+    """A road run cut into RK4 intervals, for optimisers that integrate the ring themselves.
+
+    See :meth:`RigidRingTire.shooting_inputs`; ``tiremodels.calibrate`` builds its multiple
+    shooting problem from these, with the interval map of
+    :func:`~tiremodels.rigidring.symbolic.rk4_interval`.
+
+    Attributes
+    ----------
+    prepared : PreparedRun
+        The run (initial state, packed parameters, effective road, output times).
+    road : ndarray
+        The road at the belt for every output interval, sampled at the stage offsets of
+        ``substeps`` RK4 steps: shape (3 (2 substeps + 1), intervals).
+    interval : float
+        Output interval [s].
+    substeps : int
+        RK4 steps per interval (stable, and following the road).
+    """
+
+    prepared: PreparedRun
+    road: NDArray[np.float64]
+    interval: float
+    substeps: int
+
+    @property
+    def node_road(self) -> NDArray[np.float64]:
+        """The road (w, dw/dx, beta_y) at the belt at every output time, shape (3, times)."""
+        samples = self.road.shape[0] // 3
+        first = self.road[:3, :]
+        last = self.road[3 * (samples - 1) :, -1:]
+        return np.hstack([first, last])
 
 
 @register_model
@@ -724,6 +759,28 @@ class RigidRingTire(TireModel):
             times=rig.times,
             effective_road=effective,
         )
+
+    def shooting_inputs(self, rig: RoadRun) -> ShootingInputs:
+        """The road run as uniform RK4 intervals (the fine substeps everywhere).
+
+        The road samples are those of the ``"rk4"`` integrator at the stage times, referred to
+        the axle position ``s``; the equations shift them to the belt to first order
+        (``w + dw/dx dx``), as :func:`~tiremodels.rigidring.symbolic.rk4_integrate` does.
+        """
+        run = self.prepare_road_run(rig)
+        times = run.times
+        if len(times) < 2:
+            raise ValueError(f"{rig.describe()}: needs at least two output times")
+        interval = float(times[1] - times[0])
+        speed = float(run.parameters[_PARAMETER_INDEX["speed"]])
+        _, substeps = self._rk4_substeps(run.initial_state, run.parameters, interval, speed)
+        offsets = stage_offsets(substeps)
+        stage_times = times[:-1, None] + interval * offsets[None, :]
+        positions = (run.initial_state[S] + speed * stage_times).ravel()
+        road = _sample(run.road_grid, run.road_channels, positions)
+        count, samples = len(times) - 1, len(offsets)
+        stacked = road.reshape(3, count, samples).transpose(2, 0, 1).reshape(3 * samples, count)
+        return ShootingInputs(prepared=run, road=stacked, interval=interval, substeps=substeps)
 
     def _simulate(self, rig: RoadRun) -> tuple[dict[str, NDArray[np.float64]], EffectiveRoad]:
         run = self.prepare_road_run(rig)

@@ -33,6 +33,7 @@ __all__ = [
     "RingFunctions",
     "pack_parameters",
     "ring_functions",
+    "rk4_interval",
 ]
 
 CONSTANT_NAMES: tuple[str, ...] = (
@@ -252,6 +253,15 @@ def _rk4_block(size: int, substeps: int) -> ca.Function:
     return ca.Function(
         "ring_rk4_block", [state, road, parameters, step], [current, ca.horzcat(*states)]
     )
+
+
+def rk4_interval(substeps: int) -> ca.Function:
+    """One output interval of ``substeps`` RK4 steps: (x[11], u, p, h) -> x after it.
+
+    ``u`` holds the road samples of the interval at :func:`stage_offsets` (3 per sample, w
+    referred to the axle; shifted to the belt by ``dw/dx dx`` inside). Cached per process.
+    """
+    return _rk4_interval(substeps)
 
 
 @functools.lru_cache(maxsize=16)
