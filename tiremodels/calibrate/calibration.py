@@ -137,7 +137,7 @@ class CalibrationResult:
         return target
 
     def write_report(self, folder: str | os.PathLike[str]) -> Path:
-        """Write the fit report into ``folder`` (whole or not at all); return its ``report.html``."""
+        """Write the fit report into ``folder`` (whole or not at all); return its report.html."""
         from tiremodels.calibrate.report import calibration_report
 
         return calibration_report(self).write(folder)
