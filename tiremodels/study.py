@@ -14,6 +14,7 @@ DOE (:mod:`tiremodels.comparison`); :func:`load_study` and :func:`run_study` dis
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import logging
@@ -57,6 +58,18 @@ from tiremodels.mor.training import TrainingSpec, ensure_reduction
 from tiremodels.report import Report
 from tiremodels.rigs import RoadRun, RoadRunResult
 from tiremodels.road import Road, parse_road_spec
+from tiremodels.study_reference import (
+    ReferenceRuns,
+    ReferenceSignals,
+    ReferenceSpec,
+    condition_of,
+    correlations,
+    parse_reference,
+    ranking_table,
+    reference_figure,
+    run_references,
+    training_plan_for,
+)
 
 if TYPE_CHECKING:
     from tiremodels.comparison import ComparisonResult, ComparisonSpec
@@ -140,6 +153,9 @@ class StudySpec:
     training: TrainingSpec | None = None
     #: Held deflection [m] of a footprint study (``[rig] deflection``; None: the load noise).
     deflection: float | None = None
+    #: Another model as the reference of a correlation study (``[reference]``; None: the
+    #: base model at the tire's file values).
+    reference: ReferenceSpec | None = None
 
     def design(self) -> Design:
         """The inner x outer design of this study."""
@@ -148,6 +164,9 @@ class StudySpec:
     @property
     def response_names(self) -> list[str]:
         """The response columns each run produces."""
+        if self.reference is not None:
+            signal = str(self.response_options.get("signal", "contact_normal_force"))
+            return self.reference.response_names(signal)
         return response_names(self.response, self.response_options)
 
 
@@ -340,6 +359,7 @@ def _doe_study(data: Mapping[str, Any], study: Mapping[str, Any], file: Path) ->
 
     _check_model_options(models[fidelity], fidelity, model_options, source)
     training = parse_reduction_table(data, fidelity, model_options, source, folder)
+    reference = parse_reference(data, kind, source, folder)
     return StudySpec(
         name=str(study.get("name", file.stem)),
         title=str(study.get("title", file.stem)),
@@ -363,6 +383,7 @@ def _doe_study(data: Mapping[str, Any], study: Mapping[str, Any], file: Path) ->
         model_options=dict(model_options),
         training=training,
         deflection=None if deflection is None else float(deflection),
+        reference=reference,
     )
 
 
@@ -400,6 +421,10 @@ class Evaluation:
     model_options: Mapping[str, Any] = field(default_factory=dict)
     #: Held deflection [m] of a footprint run (None: press to ``load``).
     deflection: float | None = None
+    #: The reference model of a correlation study (None: the self-reference).
+    reference: ReferenceSpec | None = None
+    #: Its signal and the base model's for this run's condition (filled in by :func:`run_study`).
+    reference_signals: ReferenceSignals | None = None
 
 
 @functools.lru_cache(maxsize=16)
@@ -459,6 +484,13 @@ def evaluate(job: Evaluation) -> dict[str, float]:
     rig = _rig(job)
     result = model.run(rig)
     assert isinstance(result, RoadRunResult)
+    if job.response == "correlation" and job.reference is not None:
+        if job.reference_signals is None:
+            raise ValueError("the run has no reference signals; run_study computes them first")
+        signal = str(job.response_options.get("signal", "contact_normal_force"))
+        x = result.timeseries["x"].to_numpy(dtype=float)
+        values = result.timeseries[signal].to_numpy(dtype=float)
+        return correlations(job.reference_signals, x, values, job.reference, signal)
     if job.response == "correlation":
         reference = _reference(job.fidelity, job.tire, job.integrator, rig, model_key)
         signal = str(job.response_options.get("signal", "contact_normal_force"))
@@ -492,6 +524,8 @@ def study_tasks(
         suffix = ""
         if options:
             suffix = "-m" + sha256(canonical_json(options).encode()).hexdigest()[:8]
+        if spec.reference is not None:
+            suffix += "-ref" + spec.reference.digest
         for speed in spec.speeds_kph:
             job = Evaluation(
                 fidelity=spec.fidelity,
@@ -509,6 +543,7 @@ def study_tasks(
                 response_options=dict(spec.response_options),
                 model_options=options,
                 deflection=spec.deflection,
+                reference=spec.reference,
             )
             labels = {
                 "run": run.index + 1,
@@ -696,6 +731,7 @@ def _write_report(
     folder: Path,
     wall_time: float,
     reused: int,
+    references: ReferenceRuns | None = None,
 ) -> Path:
     failed = int((runs["status"] != "ok").sum())
     report = Report(
@@ -713,6 +749,8 @@ def _write_report(
         "The published findings beside this study's ranking, stated plainly.",
     )
     report.add_table("paper_comparison", comparison)
+    if references is not None and spec.reference is not None:
+        _reference_sections(report, spec, spec.reference, references, analyses, sensitivity)
     if not sensitivity.empty:
         report.add_section(
             "Sensitivity index",
@@ -780,6 +818,50 @@ def _write_report(
     return report.write_into(folder)
 
 
+def _reference_sections(
+    report: Report,
+    spec: StudySpec,
+    reference: ReferenceSpec,
+    references: ReferenceRuns,
+    analyses: Mapping[str, ResponseAnalysis],
+    sensitivity: pd.DataFrame,
+) -> None:
+    """The report's sections on the reference model: its runs, and the rankings side by side."""
+    signal = str(spec.response_options.get("signal", "contact_normal_force"))
+    columns = [column for column in analyses if column in sensitivity.columns]
+    if len(columns) >= 2:
+        table, sentence = ranking_table(sensitivity, columns)
+        report.add_section(
+            f"Ranking against {reference.fidelity} and against the self-reference",
+            f"The sensitivity index ({spec.sensitivity}) and rank of every factor when each run "
+            f"is correlated with the {reference.fidelity} model's {reference.signal} and with "
+            f"the {spec.fidelity} model at the tire's own file values. {sentence}",
+        )
+        report.add_table("ranking_reference_vs_self", table)
+    options = ", ".join(f"{k} = {v}" for k, v in reference.options.items()) or "defaults"
+    records = references.records
+    report.add_section(
+        f"Reference model: {reference.fidelity}",
+        f"Each noise condition's reference is a run of the {reference.fidelity} model "
+        f"({options}) on the study's rig; every run's {signal} is correlated with its "
+        f"{reference.signal} over road position. {len(records)} reference runs, "
+        f"{float(records['wall_time'].sum()):.1f} s of runs in all (reused ones included).",
+    )
+    report.add_figure(
+        "reference_signals",
+        reference_figure(references, reference, signal, spec.fidelity),
+        f"The reference signal ({reference.fidelity} {reference.signal}) and the "
+        f"{spec.fidelity} model's {signal} at the tire's file values, per noise condition.",
+    )
+    shown = ["tire", "road", "load", "speed_kph", "reference_time", "base_time",
+             "reference_peak", "base_peak"]  # fmt: skip
+    report.add_table(
+        "reference_runs",
+        records[[c for c in shown if c in records.columns]],
+        "Wall times [s] of the reference and base runs, and the peaks of their signals [N].",
+    )
+
+
 # ------------------------------------------------------------------------------ entry point
 
 
@@ -816,6 +898,36 @@ def _train_reductions(
         )  # fmt: skip
         options[str(tire)] = {**spec.model_options, "reduction": str(path)}
     return options
+
+
+def _run_references(
+    spec: StudySpec,
+    reference: ReferenceSpec,
+    tasks: Sequence[Task],
+    folder: Path,
+    retry_failed: bool,
+    runner: Mapping[str, Any],
+) -> ReferenceRuns:
+    """The reference runs of a study with a ``[reference]`` model, in ``OUT/references/``.
+
+    An ``fe-mem`` reference first gets one reduction per tire, trained for the study's first road
+    and load (``OUT/references/reduction/``; a rerun reuses it).
+    """
+    place = folder / "references"
+    per_tire: dict[str, dict[str, Any]] | None = None
+    if reference.training is not None:
+        plan = training_plan_for(spec, reference)
+        per_tire = {}
+        for tire in {str(task.payload.tire) for task in tasks}:
+            path = ensure_reduction(
+                tire, reference.options, plan, reference.training.settings(),
+                place / "reduction", **runner,
+            )  # fmt: skip
+            per_tire[tire] = {**reference.options, "reduction": str(path)}
+    return run_references(
+        spec, reference, [task.payload for task in tasks], place, per_tire,
+        retry_failed=retry_failed, **runner,
+    )  # fmt: skip
 
 
 def run_study(
@@ -857,6 +969,21 @@ def run_study(
     )
     store = RunStore(folder)  # records in OUT/runs/
     tasks = study_tasks(spec, design, options)
+    references = None
+    if spec.reference is not None:
+        runner = {"executor": executor, "workers": workers, "scheduler": scheduler,
+                  "progress": progress}  # fmt: skip
+        references = _run_references(spec, spec.reference, tasks, folder, retry_failed, runner)
+        tasks = [
+            Task(
+                key=task.key,
+                payload=dataclasses.replace(
+                    task.payload, reference_signals=references.signals[condition_of(task.payload)]
+                ),
+                labels=task.labels,
+            )
+            for task in tasks
+        ]
     reused = len(store.done() & {task.key for task in tasks})
     started = time.perf_counter()
     runs = run_tasks(
@@ -868,6 +995,7 @@ def run_study(
     sensitivity = _sensitivity(spec, analyses)
     comparison = compare_with_paper(spec, analyses)
     page = _write_report(
-        spec, design, runs, analyses, sensitivity, comparison, folder, wall_time, reused
-    )
+        spec, design, runs, analyses, sensitivity, comparison, folder, wall_time, reused,
+        references,
+    )  # fmt: skip
     return StudyResult(spec, runs, analyses, sensitivity, comparison, page, wall_time, reused)
