@@ -5,6 +5,8 @@
     tiremodels --version
     tiremodels tir show FILE               sections and values of a .tir file, in SI units
     tiremodels road plot SPEC --out F.png  plot a road, e.g. trapezoid:height=0.01,...
+    tiremodels run cleat ... --out DIR     roll a tire over a cleat (any model: --model SPEC)
+    tiremodels run static ...              press a tire onto a flat road (curve, pressure)
     tiremodels overview --out DIR          report on the bundled tires and reference roads
     tiremodels study list                  the bundled studies (DOE or comparison kind)
     tiremodels study run FILE --out DIR    run a study (file or bundled name), write its report
@@ -20,9 +22,13 @@ import logging
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from tiremodels import __version__
+
+if TYPE_CHECKING:
+    from tiremodels.model import TireModel
+    from tiremodels.rigs import RoadRunResult, StaticLoadResult
 
 logger = logging.getLogger("tiremodels")
 
@@ -99,34 +105,76 @@ def _road_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_cleat(args: argparse.Namespace) -> int:
+def _model(args: argparse.Namespace) -> TireModel:
+    """The model of ``--model SPEC``, or the rigid ring of ``--tire``."""
+    from tiremodels.calibrate.spec import parse_model_spec
+    from tiremodels.comparison import build_model
     from tiremodels.data import resolve_tire
+    from tiremodels.model import registered_models
+    from tiremodels.rigidring import RigidRingTire, SolverOptions
+
+    if args.model is None:
+        return RigidRingTire.from_tir(
+            resolve_tire(args.tire), solver=SolverOptions(integrator=args.integrator)
+        )
+    spec = parse_model_spec(args.model)
+    if getattr(registered_models()[spec.fidelity], "from_tir", None) is None:
+        if spec.tire != "-":
+            raise ValueError(
+                f"--model {args.model}: fidelity {spec.fidelity!r} is not built from a tire "
+                f"file; write its TIRE as '-', e.g. {spec.fidelity}:-:mesh=coarse"
+            )
+        return build_model(spec.fidelity, "", spec.options)
+    return build_model(spec.fidelity, resolve_tire(spec.tire), spec.options)
+
+
+def _write_fields(result: StaticLoadResult | RoadRunResult, target: str) -> str:
+    """Write a result's field history into the folder ``target``; a one-line summary."""
+    from tiremodels.report import atomic_folder
+
+    fields = result.fields
+    assert fields is not None  # the rig asked for fields: the result holds them or raised
+    out = Path(target)
+    with atomic_folder(out) as folder:
+        files = fields.write(folder)
+    return f"wrote {len(files)} field files to {out} ({', '.join(fields.meshes)}; README.txt)"
+
+
+def _run_cleat(args: argparse.Namespace) -> int:
     from tiremodels.plots import plot_road_run, plot_road_run_spectra
     from tiremodels.report import atomic_folder
-    from tiremodels.rigidring import RigidRingTire, SolverOptions
+    from tiremodels.rigidring import RigidRingTire
     from tiremodels.rigs import Modal, RoadRun, RoadRunResult
     from tiremodels.road import parse_road_spec
 
     road = parse_road_spec(args.cleat)
     speed = args.speed_kph / 3.6
-    model = RigidRingTire.from_tir(
-        resolve_tire(args.tire), solver=SolverOptions(integrator=args.integrator)
-    )
-    options = {"load": args.load, "axle": args.axle, "sample_rate": args.sample_rate}
+    model = _model(args)
+    ring = isinstance(model, RigidRingTire)
+    options = {
+        "load": args.load,
+        "axle": args.axle,
+        "sample_rate": args.sample_rate,
+        "fields": args.fields is not None,
+        "field_stride": args.field_stride,
+    }
     if args.distance is not None:
         start = args.start if args.start is not None else 0.0
         rig = RoadRun(road=road, speed=speed, start=start, distance=args.distance, **options)
-    else:  # past the cleat by --after, and at least 1 s of rolling for a useful spectrum
+    else:  # past the cleat by --after (the ring: at least 1 s of rolling for its spectrum)
         rig = RoadRun.past_feature(
-            road, speed, after=args.after, start=args.start, min_duration=1.0, **options
-        )
+            road, speed, after=args.after, start=args.start, min_duration=1.0 if ring else 0.0,
+            **options,
+        )  # fmt: skip
     result = model.run(rig)
     assert isinstance(result, RoadRunResult)
-    modes = model.run(Modal(load=args.load, speed=speed, rim="free")).modes  # type: ignore[attr-defined]
+    modes = None
+    if ring:  # the ring's modes mark the spectrum (the FE tire's Modal is a longer run)
+        modes = model.run(Modal(load=args.load, speed=speed, rim="free")).modes  # type: ignore[attr-defined]
     table = result.timeseries
-    export = table[
-        ["t", "x", "Fx", "Fz", "My", "contact_normal_force", "effective_height", "effective_slope"]
-    ].rename(
+    columns = ["t", "x", "Fx", "Fz", "My", "contact_normal_force", "effective_height",
+               "effective_slope"]  # fmt: skip
+    export = table[[c for c in columns if c in table.columns]].rename(
         columns={
             "contact_normal_force": "Fz_contact",
             "effective_height": "w",
@@ -144,7 +192,62 @@ def _run_cleat(args: argparse.Namespace) -> int:
         f"Fx {table['Fx'].min():.0f}..{table['Fx'].max():.0f} N "
         f"({result.wall_time * 1e3:.0f} ms)"
     )
+    if args.fields is not None:
+        print(_write_fields(result, args.fields))
     return 0
+
+
+def _run_static(args: argparse.Namespace) -> int:
+    from tiremodels.report import atomic_folder
+    from tiremodels.rigs import StaticLoad, StaticLoadResult
+
+    model = _model(args)
+    fields = args.fields is not None
+    if args.load is not None:
+        rig = StaticLoad(loads=tuple(args.load), fields=fields)
+    else:
+        rig = StaticLoad(deflections=tuple(args.deflection), fields=fields)
+    result = model.run(rig)
+    assert isinstance(result, StaticLoadResult)
+    curve = result.curve
+    for _, row in curve.iterrows():
+        print(
+            f"Fz {row['Fz']:.1f} N, deflection {row['deflection'] * 1e3:.3f} mm, "
+            f"radial stiffness {row['radial_stiffness'] / 1e3:.2f} kN/m, "
+            f"contact length {row['contact_length'] * 1e3:.1f} mm"
+        )
+    if args.out is not None:
+        out = Path(args.out)
+        with atomic_folder(out) as folder:
+            curve.to_csv(folder / "curve.csv", index=False)
+            if result.pressure is not None:
+                result.pressure.to_csv(folder / "pressure.csv", index=False)
+        print(f"wrote {out}/curve.csv{', pressure.csv' if result.pressure is not None else ''}")
+    if fields:
+        print(_write_fields(result, args.fields))
+    return 0
+
+
+def _add_model_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--tire`` (the rigid ring) or ``--model SPEC`` (any registered fidelity)."""
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument(
+        "--tire", help=f"{what} the rigid ring of a .tir file or bundled size (205/60R15)"
+    )
+    which.add_argument(
+        "--model", metavar="SPEC",
+        help="any model: FIDELITY:TIRE[:key=value,...], e.g. fe:205/55R16:mesh=coarse, "
+        "npt:-:mesh=coarse (a model not built from a .tir file takes '-')",
+    )  # fmt: skip
+    parser.add_argument(
+        "--integrator", choices=("cvodes", "rk4"), default="cvodes", help="with --tire"
+    )
+    parser.add_argument(
+        "--fields", metavar="DIR", default=None,
+        help="also write the FE fields (deformed mesh, displacement, stress, contact and cavity "
+        "pressure) to DIR: one .vtu per output, .pvd collections, README.txt (FE and NPT "
+        "models; needs meshio: pip install 'tiremodels[fields]')",
+    )  # fmt: skip
 
 
 def _study_run(args: argparse.Namespace) -> int:
@@ -246,11 +349,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     cleat = run.add_parser(
         "cleat",
-        help="roll the rigid-ring tire over a cleat",
+        help="roll a tire over a cleat (the rigid ring, or any model with --model)",
         description="Writes OUT/timeseries.csv (t [s], x [m], Fx, Fz [N], My [N m], "
-        "Fz_contact [N], w [m], beta_y [rad]; ISO-W), OUT/forces.png and OUT/spectrum.png.",
+        "Fz_contact [N]; the rigid ring also w [m], beta_y [rad]; ISO-W), OUT/forces.png and "
+        "OUT/spectrum.png; with --fields DIR the FE fields every --field-stride samples.",
     )
-    cleat.add_argument("--tire", required=True, help=".tir file or a bundled size (205/60R15)")
+    _add_model_options(cleat, "roll")
     cleat.add_argument("--speed-kph", type=float, required=True, help="forward speed [km/h]")
     cleat.add_argument("--load", type=float, required=True, help="vertical load [N]")
     cleat.add_argument(
@@ -271,11 +375,28 @@ def _parser() -> argparse.ArgumentParser:
         "--after",
         type=float,
         default=1.0,
-        help="distance to roll past the cleat [m] (default 1; at least 1 s is rolled)",
+        help="distance to roll past the cleat [m] (default 1; the rigid ring rolls at least 1 s)",
     )
     cleat.add_argument("--distance", type=float, default=None, help="distance to roll [m]")
-    cleat.add_argument("--integrator", choices=("cvodes", "rk4"), default="cvodes")
+    cleat.add_argument(
+        "--field-stride", type=int, default=1, metavar="N",
+        help="with --fields: one field file every N output samples (default 1)",
+    )  # fmt: skip
     cleat.set_defaults(handler=_run_cleat)
+
+    static = run.add_parser(
+        "static",
+        help="press a tire onto a flat road (the rigid ring, or any model with --model)",
+        description="Prints Fz, deflection, radial stiffness and contact length per point; "
+        "writes OUT/curve.csv and OUT/pressure.csv with --out, the FE fields (one file per "
+        "point) with --fields DIR.",
+    )
+    _add_model_options(static, "press")
+    target = static.add_mutually_exclusive_group(required=True)
+    target.add_argument("--load", type=float, nargs="+", metavar="N", help="loads [N]")
+    target.add_argument("--deflection", type=float, nargs="+", metavar="M", help="deflections [m]")
+    static.add_argument("--out", default=None, help="output folder for the tables")
+    static.set_defaults(handler=_run_static)
 
     study = commands.add_parser("study", help="DOE and comparison studies").add_subparsers(
         dest="study_command", metavar="ACTION", required=True

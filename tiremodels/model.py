@@ -24,7 +24,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, ClassVar, TypeVar
 
-from tiremodels.rigs import ALL_RIGS, Rig, RigResult, result_type_for
+from tiremodels.rigs import ALL_RIGS, FieldsUnavailableError, Rig, RigResult, result_type_for
 
 if TYPE_CHECKING:
     from typing import Self
@@ -130,15 +130,19 @@ class TireModel(ABC):
     Attributes
     ----------
     fidelity : str
-        Short fidelity name: ``"rigid-ring"``, ``"fe"``, ``"fe-hrom"``, ``"npt-fe"``.
+        Short fidelity name: ``"rigid-ring"``, ``"fe"``, ``"fe-mem"``, ``"npt"``.
     supported_rigs : tuple of type
         The rig classes this model runs.
+    field_rigs : tuple of type
+        The rig classes for which it returns the field history (``fields=True``); empty for a
+        model without a mesh.
     properties : TireProperties
         Geometry, inertia, stiffness...: SI, validated.
     """
 
     fidelity: ClassVar[str]
     supported_rigs: ClassVar[tuple[type[Rig], ...]] = ()
+    field_rigs: ClassVar[tuple[type[Rig], ...]] = ()
     properties: TireProperties
 
     @property
@@ -196,6 +200,9 @@ class TireModel(ABC):
         ------
         UnsupportedRigError
             If the model does not run this rig (``supports(rig)`` is False).
+        FieldsUnavailableError
+            If the rig asks for fields (``fields=True``) and the model does not write them for
+            this rig (:attr:`field_rigs`); raised before anything runs.
         """
         candidate: object = rig  # callers without type checking may pass anything
         if not isinstance(candidate, Rig):
@@ -206,6 +213,12 @@ class TireModel(ABC):
                 type(self).__name__,
                 type(rig).__name__,
                 tuple(r.__name__ for r in self.supported_rigs),
+            )
+        if getattr(rig, "fields", False) and not isinstance(rig, self.field_rigs):
+            shown = ", ".join(r.__name__ for r in self.field_rigs) or "none"
+            raise FieldsUnavailableError(
+                f"{type(self).__name__} does not write fields for {type(rig).__name__} "
+                f"(the rigs it writes them for: {shown}); run the rig with fields=False"
             )
         expected = result_type_for(rig)
         logger.debug("%s: running %s", self.describe(), rig.describe())

@@ -32,6 +32,7 @@ from tiremodels._validation import (
 )
 
 if TYPE_CHECKING:
+    from tiremodels.fields import FieldHistory
     from tiremodels.road import Road
     from tiremodels.signals import PowerSpectrum, Spectrum
 
@@ -39,6 +40,7 @@ logger = logging.getLogger(__name__)
 
 __all__ = [
     "Column",
+    "FieldsUnavailableError",
     "FreeRolling",
     "FreeRollingResult",
     "Modal",
@@ -87,6 +89,14 @@ class ResultSchemaError(ValueError):
     """A model produced a result table that does not match its documented schema."""
 
 
+class FieldsUnavailableError(TypeError):
+    """A rig asked for fields (``fields=True``) from a model that does not produce them.
+
+    Models that know about fields raise it (or a subclass) before running; for every other
+    model the result raises it when it is made without the fields asked for.
+    """
+
+
 def _check_table(
     owner: str, table_name: str, table: pd.DataFrame, schema: tuple[Column, ...]
 ) -> None:
@@ -132,6 +142,11 @@ class Rig:
         return self.label
 
 
+def _require_flag(name: str, value: object) -> None:
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} = {value!r} must be True or False")
+
+
 def _load_or_deflection(load: float | None, deflection: float | None) -> None:
     require_exactly_one(("load", "deflection"), (load, deflection))
     if load is not None:
@@ -159,12 +174,17 @@ class StaticLoad(Rig):
         Radial deflections to impose [m], each >= 0.
     camber : float, optional
         Inclination angle [rad]; 0 for the in-plane models.
+    fields : bool, optional
+        Also return the field history, one frame per load or deflection (deformed mesh,
+        displacement, stress, contact pressure; ``result.fields``, written to ParaView by
+        ``result.fields.write(folder)``). FE models only; ``docs/theory/fe.md``, section 14.
     """
 
     label: ClassVar[str] = "static load"
     loads: tuple[float, ...] | None = None
     deflections: tuple[float, ...] | None = None
     camber: float = 0.0
+    fields: bool = False
 
     def __post_init__(self) -> None:
         require_exactly_one(("loads", "deflections"), (self.loads, self.deflections))
@@ -179,6 +199,7 @@ class StaticLoad(Rig):
                 as_float_tuple("deflections", self.deflections, "m", minimum=0.0),
             )
         object.__setattr__(self, "camber", require_finite("camber", self.camber, "rad"))
+        _require_flag("fields", self.fields)
 
     @property
     def controlled(self) -> Literal["load", "deflection"]:
@@ -196,7 +217,11 @@ class StaticLoad(Rig):
         """Return a one-line description."""
         unit, scale = ("N", 1.0) if self.controlled == "load" else ("mm", 1e3)
         shown = ", ".join(f"{v * scale:g}" for v in self.targets)
-        return f"static load, {self.controlled} = [{shown}] {unit}, camber = {self.camber:g} rad"
+        fields = ", with fields" if self.fields else ""
+        return (
+            f"static load, {self.controlled} = [{shown}] {unit}, camber = {self.camber:g} rad"
+            f"{fields}"
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -299,6 +324,12 @@ class RoadRun(Rig):
         Output sample rate [Hz].
     start : float
         Road position x under the wheel centre at t = 0 [m].
+    fields : bool
+        Also return the field history (``result.fields``): deformed mesh, displacement,
+        stress, contact and cavity pressure at every ``field_stride``-th output sample. FE
+        models only; ``docs/theory/fe.md``, section 14.
+    field_stride : int
+        Output samples per field frame, >= 1 (frames at ``sample_rate / field_stride``).
     """
 
     label: ClassVar[str] = "road run"
@@ -311,6 +342,8 @@ class RoadRun(Rig):
     axle: Literal["fixed", "free"] = "fixed"
     sample_rate: float = 2000.0
     start: float = 0.0
+    fields: bool = False
+    field_stride: int = 1
 
     def __post_init__(self) -> None:
         from tiremodels.road import Road
@@ -340,6 +373,15 @@ class RoadRun(Rig):
             self, "sample_rate", require_positive("sample_rate", self.sample_rate, "Hz")
         )
         object.__setattr__(self, "start", require_finite("start", self.start, "m"))
+        _require_flag("fields", self.fields)
+        stride = self.field_stride
+        if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+            raise ValueError(f"field_stride = {stride!r} must be an integer >= 1")
+
+    @property
+    def field_times(self) -> np.ndarray:
+        """Times [s] of the field frames (every ``field_stride``-th of :attr:`times`)."""
+        return self.times[:: self.field_stride]
 
     @classmethod
     def past_feature(
@@ -409,9 +451,10 @@ class RoadRun(Rig):
             if self.load is not None
             else f"axle height = {self.axle_height:g} m"
         )
+        fields = f", fields at {self.sample_rate / self.field_stride:g} Hz" if self.fields else ""
         return (
             f"road run over {self.road.describe()} at {self.speed * 3.6:g} km/h, {point}, "
-            f"{self.axle} axle, {self.run_duration:g} s at {self.sample_rate:g} Hz"
+            f"{self.axle} axle, {self.run_duration:g} s at {self.sample_rate:g} Hz{fields}"
         )
 
 
@@ -490,6 +533,12 @@ class RigResult:
             if table is None and not _table_required(type(self), table_name):
                 continue
             _check_table(type(self).__name__, table_name, table, schema)
+        if getattr(self.rig, "fields", False) and getattr(self, "fields", None) is None:
+            raise FieldsUnavailableError(
+                f"{self.model} does not produce fields: {type(self.rig).__name__}(fields=True) "
+                "asks for the field history, which the FE tire (fidelity 'fe') and the NPT "
+                "write; run the rig with fields=False"
+            )
 
     @classmethod
     def schema(cls, table: str | None = None) -> pd.DataFrame:
@@ -536,6 +585,9 @@ class StaticLoadResult(RigResult):
     pressure : pandas.DataFrame or None
         Contact pressure along x for each row of ``curve`` (long form, :data:`STATIC_PRESSURE`);
         None when the model has no pressure distribution.
+    fields : FieldHistory or None
+        With ``StaticLoad(fields=True)``: one frame per row of ``curve``
+        (:class:`~tiremodels.fields.FieldHistory`; ``fields.write(folder)`` for ParaView).
     """
 
     tables: ClassVar[Mapping[str, tuple[Column, ...]]] = {
@@ -545,6 +597,7 @@ class StaticLoadResult(RigResult):
     optional_tables: ClassVar[tuple[str, ...]] = ("pressure",)
     curve: pd.DataFrame
     pressure: pd.DataFrame | None = None
+    fields: FieldHistory | None = None
 
     def stiffness_at(self, load: float) -> float:
         """Radial stiffness [N/m] interpolated at a vertical load [N]."""
@@ -614,10 +667,15 @@ ROAD_RUN_TABLE: tuple[Column, ...] = (
 
 @dataclass(frozen=True, kw_only=True)
 class RoadRunResult(RigResult):
-    """Result of :class:`RoadRun`: time series, columns in :data:`ROAD_RUN_TABLE`."""
+    """Result of :class:`RoadRun`: time series, columns in :data:`ROAD_RUN_TABLE`.
+
+    ``fields`` holds the field history with ``RoadRun(fields=True)``: one frame per
+    ``field_stride`` samples (:class:`~tiremodels.fields.FieldHistory`), None otherwise.
+    """
 
     tables: ClassVar[Mapping[str, tuple[Column, ...]]] = {"timeseries": ROAD_RUN_TABLE}
     timeseries: pd.DataFrame
+    fields: FieldHistory | None = None
 
     @property
     def sample_rate(self) -> float:

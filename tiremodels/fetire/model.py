@@ -26,11 +26,14 @@ from numpy.typing import NDArray
 from tiremodels.data import tire_file
 from tiremodels.fe.contact import contact_length
 from tiremodels.fe.solvers import eigenmodes, gyroscopic_modes
+from tiremodels.fetire.fields import TireFields
 from tiremodels.fetire.parameters import PARAMETER_UNITS, default_parameters
-from tiremodels.fetire.system import FETireOptions, LoadedState, TireSystem
+from tiremodels.fetire.system import FETireOptions, LoadedState, RunSample, TireSystem
+from tiremodels.fields import FieldFrame, require_meshio
 from tiremodels.model import TireModel, UnsupportedRigError, check_parameter_values, register_model
 from tiremodels.properties import TireProperties
 from tiremodels.rigs import (
+    FieldsUnavailableError,
     FreeRolling,
     FreeRollingResult,
     Modal,
@@ -44,7 +47,7 @@ from tiremodels.rigs import (
 )
 from tiremodels.road import FlatRoad
 
-__all__ = ["FETire", "UnsupportedRigSettingError"]
+__all__ = ["FETire", "UnsupportedFieldsError", "UnsupportedRigSettingError"]
 
 FloatArray = NDArray[np.float64]
 
@@ -64,6 +67,14 @@ class UnsupportedRigSettingError(UnsupportedRigError):
         self.setting = setting
         TypeError.__init__(self, f"{model} cannot run {rig} with {setting}: {reason}")
         self.model, self.rig, self.supported = model, rig, ()
+
+
+class UnsupportedFieldsError(UnsupportedRigSettingError, FieldsUnavailableError):
+    """The model runs this rig, but cannot return its fields (``fields=True``).
+
+    Both an :class:`UnsupportedRigSettingError` (the setting ``fields = True``) and the
+    contract's :class:`~tiremodels.rigs.FieldsUnavailableError`, raised before running.
+    """
 
 
 @register_model
@@ -92,6 +103,7 @@ class FETire(TireModel):
 
     fidelity: ClassVar[str] = "fe"
     supported_rigs: ClassVar[tuple[type[Rig], ...]] = (StaticLoad, FreeRolling, Modal, RoadRun)
+    field_rigs: ClassVar[tuple[type[Rig], ...]] = (StaticLoad, RoadRun)
 
     def __init__(
         self,
@@ -189,6 +201,8 @@ class FETire(TireModel):
         return self._system
 
     def _run(self, rig: Rig) -> RigResult:
+        if getattr(rig, "fields", False):
+            require_meshio()  # fail before the run, not when writing its fields
         if isinstance(rig, StaticLoad):
             return self._static_load(rig)
         if isinstance(rig, FreeRolling):
@@ -200,6 +214,16 @@ class FETire(TireModel):
 
     def _unsupported(self, rig: Rig, setting: str, reason: str) -> UnsupportedRigSettingError:
         return UnsupportedRigSettingError(type(self).__name__, type(rig).__name__, setting, reason)
+
+    def _field_output(self) -> TireFields:
+        """The field builder on the full system (a reduced model's states carry the full u)."""
+        system = self.system
+        full = system if isinstance(system, TireSystem) else getattr(system, "full", None)
+        if not isinstance(full, TireSystem):
+            raise UnsupportedFieldsError(
+                type(self).__name__, "rig", "fields = True", "the model has no full FE system"
+            )
+        return TireFields(full, self.options.cavity)
 
     # ------------------------------------------------------------------ rigs
 
@@ -225,6 +249,8 @@ class FETire(TireModel):
         rows, pressure_rows = [], []
         state: LoadedState | None = None
         width = system.section.tread_width
+        output = self._field_output() if rig.fields else None
+        frames: list[FieldFrame] = []
         for index, target in enumerate(rig.targets):
             if rig.controlled == "load":
                 state = system.press_to_load(
@@ -254,11 +280,15 @@ class FETire(TireModel):
                 {"point": index, "x": float(xi), "pressure": float(pi)}
                 for xi, pi in zip(x, p / (system.contact_tributary * width), strict=True)
             ]
+            if output is not None:
+                label = f"Fz = {rows[-1]['Fz']:.6g} N, deflection = {state.deflection:.6g} m"
+                frames.append(output.frame(float(index), label, state.u, p))
         return StaticLoadResult(
             rig=rig,
             model=self.describe(),
             curve=pd.DataFrame(rows),
             pressure=pd.DataFrame(pressure_rows),
+            fields=None if output is None else output.history(frames, "step"),
             info={
                 "contact_length": "4 x the standard deviation of the contact force along x "
                 "(fe.contact.contact_length): converges with the mesh",
@@ -391,6 +421,33 @@ class FETire(TireModel):
             raise self._unsupported(
                 rig, "axle_height", "the FE tire is pressed to a load, then its axle is locked"
             )
+        observe = None
+        frames: list[FieldFrame] = []
+        fields: TireFields | None = None
+        if rig.fields:
+            if not isinstance(self.system, TireSystem):
+                raise UnsupportedFieldsError(
+                    type(self).__name__, type(rig).__name__, "fields = True",
+                    "the reduced road run lives in the reduced coordinates and keeps no full "
+                    "states; run the full FETire (StaticLoad fields are available)",
+                )  # fmt: skip
+            fields = recorder = self._field_output()
+            count = [0]
+
+            def observe(sample: RunSample) -> None:
+                if count[0] % rig.field_stride == 0:
+                    label = f"t = {sample.t:.6g} s"
+                    frames.append(
+                        recorder.frame(
+                            sample.t,
+                            label,
+                            sample.u,
+                            sample.normal_forces,
+                            sample.acoustic_pressure,
+                        )
+                    )
+                count[0] += 1
+
         output = self.system.road_run(
             rig.road,
             rig.speed,
@@ -398,6 +455,7 @@ class FETire(TireModel):
             rig.run_duration,
             rig.sample_rate,
             start=rig.start,
+            **({} if observe is None else {"observe": observe}),  # reduced: no observer
         )
         timeseries = pd.DataFrame(
             {
@@ -413,6 +471,7 @@ class FETire(TireModel):
         )
         return RoadRunResult(
             rig=rig, model=self.describe(), timeseries=timeseries,
+            fields=None if fields is None else fields.history(frames, "s"),
             info={"axle": "pressed to the load on the free-rolling state, then locked",
                   "spin": f"held at the free-rolling spin {output.state.omega:.6g} rad/s",
                   "newton_iterations": int(output.iterations.sum()),

@@ -47,6 +47,7 @@ __all__ = [
     "LeadInRoad",
     "LoadedState",
     "RoadRunOutput",
+    "RunSample",
     "RunSchedule",
     "SteadyStates",
     "TireSystem",
@@ -174,6 +175,27 @@ class RoadRunOutput:
     contact_normal_force: FloatArray
     iterations: IntArray
     state: LoadedState
+
+
+class RunSample(NamedTuple):
+    """The state of a road run at one output sample (what field output needs).
+
+    Attributes
+    ----------
+    t : float
+        Recorded time [s] (0 when the axle is over the road position ``start``).
+    u : ndarray
+        Displacement on the spatial mesh [m].
+    normal_forces : ndarray
+        Normal contact force of every contact node [N] (``TireSystem.contact_nodes`` order).
+    acoustic_pressure : ndarray or None
+        Acoustic pressure at the cavity nodes [Pa] (None without the cavity).
+    """
+
+    t: float
+    u: FloatArray
+    normal_forces: FloatArray
+    acoustic_pressure: FloatArray | None
 
 
 @dataclass(frozen=True)
@@ -814,20 +836,8 @@ class TireSystem(SteadyStates):
         section = self.section
         cavity_mesh = tm.cavity
         if u is not None:
-            disp = u.reshape(-1, 2)
-            n = tm.angles.size
-            outer = disp[self.mesh.node_sets["inner_liner"]]
-            inner = (
-                disp[self.mesh.node_sets["rim_surface"]]
-                if tm.rim == "flexible"
-                else np.zeros((n, 2))
-            )
-            radii = np.hypot(cavity_mesh.nodes[:, 0], cavity_mesh.nodes[:, 1]).reshape(-1, n)
-            share = (radii - radii[0]) / (radii[-1] - radii[0])
-            moved = cavity_mesh.nodes.reshape(-1, n, 2) + (
-                share[..., None] * outer[None] + (1.0 - share[..., None]) * inner[None]
-            )
-            cavity_mesh = dataclasses.replace(cavity_mesh, nodes=moved.reshape(-1, 2))
+            moved = cavity_mesh.nodes + self.cavity_displacement(u)
+            cavity_mesh = dataclasses.replace(cavity_mesh, nodes=moved)
         cavity = Cavity(cavity_mesh, "air", self.air(), section.cavity_width)
         displacement = np.zeros(self.n_structure) if u is None else u
         positions = self.X + displacement.reshape(-1, 2)
@@ -849,6 +859,25 @@ class TireSystem(SteadyStates):
         if u is None:
             self._cavity = result
         return result
+
+    def cavity_displacement(self, u: FloatArray) -> FloatArray:
+        """Displacement (n_a, 2) [m] of the cavity nodes when the structure is at ``u``.
+
+        Every cavity ring moves by the inner liner's displacement interpolated linearly in
+        radius towards the rim (the rim nodes' displacement, or none for a rigid rim).
+        """
+        tm = self.tire_mesh
+        reference = tm.cavity.nodes
+        disp = u.reshape(-1, 2)
+        n = tm.angles.size
+        outer = disp[self.mesh.node_sets["inner_liner"]]
+        inner = (
+            disp[self.mesh.node_sets["rim_surface"]] if tm.rim == "flexible" else np.zeros((n, 2))
+        )
+        radii = np.hypot(reference[:, 0], reference[:, 1]).reshape(-1, n)
+        share = (radii - radii[0]) / (radii[-1] - radii[0])
+        moved = share[..., None] * outer[None] + (1.0 - share[..., None]) * inner[None]
+        return np.asarray(moved.reshape(-1, 2), dtype=np.float64)
 
     def _membrane_coupling(
         self, cavity: Cavity, liner_pairs: IntArray, u: FloatArray
@@ -1176,6 +1205,7 @@ class TireSystem(SteadyStates):
         duration: float,
         sample_rate: float,
         start: float = 0.0,
+        observe: Callable[[RunSample], None] | None = None,
     ) -> RoadRunOutput:
         """Roll at ``speed`` over ``road`` with the axle locked after pressing to ``load``.
 
@@ -1185,8 +1215,11 @@ class TireSystem(SteadyStates):
         road (cosine taper), so the tire rolls onto the road from an exact steady state; the
         recorded time ``t = 0`` has the road coordinate ``start`` under the axle. The equations
         of motion are integrated with ``substeps`` generalized-alpha steps per output sample.
+        ``observe``, when given, is called with the :class:`RunSample` of every output sample
+        (field output), in order; nothing of the states is kept otherwise.
         """
         schedule = self.run_schedule(road, speed, duration, sample_rate, start)
+        t_zero = float(schedule.times[schedule.lead_steps])
         h = schedule.step
         free = self.free_rolling(load, speed)
         omega = free.omega
@@ -1263,8 +1296,11 @@ class TireSystem(SteadyStates):
             fx, fz, my = self._reaction(
                 u, rate[:n_s], acc[:n_s], omega, structure, z[n_s:] if n_a else None, coupled
             )
-            normal = float(contact.forces(u, self.X, time).normal_forces.sum())
-            return fx, fz, my, normal
+            normal_forces = contact.forces(u, self.X, time).normal_forces
+            if observe is not None:
+                acoustic = np.array(z[n_s:]) if n_a else None
+                observe(RunSample(time - t_zero, np.array(u), np.array(normal_forces), acoustic))
+            return fx, fz, my, float(normal_forces.sum())
 
         values, iterations = schedule.integrate(
             mass,

@@ -31,7 +31,7 @@ from tiremodels.fetire.system import LoadedState
 from tiremodels.model import register_model
 from tiremodels.mor.reduced import ReducedSystem, Reduction
 from tiremodels.mor.snapshots import SnapshotPlan
-from tiremodels.rigs import Rig, RigResult
+from tiremodels.rigs import Rig, RigResult, StaticLoad
 
 __all__ = ["EXAMPLE_PLAN", "ReducedFETire", "ReductionMismatchError"]
 
@@ -82,6 +82,8 @@ class ReducedFETire(FETire):
     """
 
     fidelity: ClassVar[str] = "fe-mem"
+    #: Its states carry the full displacement in a press, not in a road run (reduced coordinates).
+    field_rigs: ClassVar[tuple[type[Rig], ...]] = (StaticLoad,)
     full: FETire
     reduction: Reduction
 

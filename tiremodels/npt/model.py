@@ -35,9 +35,11 @@ from numpy.typing import NDArray
 
 from tiremodels.fe.assembly import Assembler, ElementGroup
 from tiremodels.fe.contact import ContactState, RoadContact, contact_length, contact_window
+from tiremodels.fe.fields import cauchy_stress, field_mesh, nodal_pressure
 from tiremodels.fe.materials import NeoHookean
 from tiremodels.fe.solvers import Ordering, load_stepping
 from tiremodels.fetire.model import UnsupportedRigSettingError
+from tiremodels.fields import FieldFrame, FieldHistory, FieldMesh, require_meshio
 from tiremodels.model import TireModel, check_parameter_values, register_model
 from tiremodels.npt.geometry import NPT_MESH_DENSITIES, NPTGeometry, NPTMesh, build_npt_mesh
 from tiremodels.npt.rolling import RollingCycle, RollingProblem, RollingSettings, RollingState
@@ -104,6 +106,14 @@ INITIAL_SLIP_STIFFNESS = 30.0
 SWEEP_GUESS_CAP = 1.3
 #: Largest deflection increment of one load-stepping solve [m].
 DEFLECTION_INCREMENT = 2.5e-3
+#: What the NPT's field files show (their README notes).
+NPT_FIELD_NOTES = (
+    "The NPT's mesh is Lagrangian: the hub is held and the road raised by the deflection "
+    "(the road sits at z = -outer radius + deflection).",
+    "The tread is an equivalent layer over the full width (moduli x tread coverage): its "
+    "stress is the smeared stress; the contact pressure is that on the blocks (x 1 / coverage).",
+    "The nylon cord layers are line cells (no stress: NaN).",
+)
 
 
 def default_npt_parameters(geometry: NPTGeometry | None = None) -> dict[str, float]:
@@ -287,6 +297,7 @@ class NPTTire(TireModel):
 
     fidelity: ClassVar[str] = "npt"
     supported_rigs: ClassVar[tuple[type[Rig], ...]] = (StaticLoad, FreeRolling, SlipSweep)
+    field_rigs: ClassVar[tuple[type[Rig], ...]] = (StaticLoad,)
 
     def __init__(
         self,
@@ -469,11 +480,14 @@ class NPTTire(TireModel):
                 type(self).__name__, type(rig).__name__, f"camber = {rig.camber:g} rad",
                 "the model is in the wheel plane",
             )  # fmt: skip
+        if rig.fields:
+            require_meshio()  # fail before the presses, not when writing their fields
         system = self.system
         rows, pressure_rows, marker_rows = [], [], []
         state: PressedState | None = None
         tributary = system.contact(0.0).tributary(system.npt.mesh.nodes)  # reference lengths
         land = system.width * system.coverage
+        frames: list[FieldFrame] = []
         for index, target in enumerate(rig.targets):
             if state is not None and (
                 (rig.controlled == "deflection" and target < state.deflection)
@@ -509,11 +523,20 @@ class NPTTire(TireModel):
                 {"point": index, "x": float(xi), "pressure": float(fi / (ti * land))}
                 for xi, fi, ti in zip(x, forces, tributary, strict=True)
             ]
+            if rig.fields:
+                label = f"Fz = {rows[-1]['Fz']:.6g} N, deflection = {state.deflection:.6g} m"
+                frames.append(self._field_frame(float(index), label, state, tributary * land))
+        fields = (
+            FieldHistory({"structure": self._field_mesh}, tuple(frames), "step", NPT_FIELD_NOTES)
+            if rig.fields
+            else None
+        )
         return StaticLoadResult(
             rig=rig,
             model=self.describe(),
             curve=pd.DataFrame(rows),
             pressure=pd.DataFrame(pressure_rows),
+            fields=fields,
             info={
                 "contact_length": "4 x the standard deviation of the contact force along x "
                 "(fe.contact.contact_length)",
@@ -528,6 +551,27 @@ class NPTTire(TireModel):
                 "shape": self._shape(state) if state is not None else None,
             },
         )
+
+    @functools.cached_property
+    def _field_mesh(self) -> FieldMesh:
+        return field_mesh(self.system.assembler, "structure")
+
+    def _field_frame(
+        self, time: float, label: str, state: PressedState, areas: FloatArray
+    ) -> FieldFrame:
+        """The fields of a press: displacement, stress and contact pressure on the blocks."""
+        system = self.system
+        mesh = system.npt.mesh
+        pressure = nodal_pressure(
+            mesh.n_nodes, system.window, np.asarray(state.contact.normal_forces), areas
+        )
+        return FieldFrame(
+            time,
+            label,
+            {"structure": {"displacement": state.u.reshape(-1, 2).copy(),
+                           "contact_pressure": pressure}},
+            {"structure": {"stress": cauchy_stress(system.assembler, state.u, self._field_mesh)}},
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ rolling
 
