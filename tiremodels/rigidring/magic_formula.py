@@ -303,8 +303,12 @@ def rolling_resistance_moment(
 ) -> Any:
     """Rolling resistance moment My of MF 6.1/6.2, in-plane (camber terms QSY5, QSY6 omitted) [N m].
 
-    My = -R0 Fz0 LMY (QSY1 + QSY2 Fx/Fz0 + QSY3 |Vx/V0| + QSY4 (Vx/V0)^4)
-    (Fz/Fz0)^QSY7 (p/p0)^QSY8 tanh(Vx / v_s), v_s = :data:`ROLLING_SIGN_SPEED`.
+    ::
+
+        My = -R0 Fz0 LMY (QSY1 + QSY2 Fx/Fz0 + QSY3 |Vx/V0| + QSY4 (Vx/V0)^4)
+             (Fz/Fz0)^QSY7 (p/p0)^QSY8 tanh(Vx / v_s)
+
+    with v_s = :data:`ROLLING_SIGN_SPEED`.
 
     Parameters
     ----------

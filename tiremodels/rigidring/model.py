@@ -1,9 +1,10 @@
 """``RigidRingTire``: the 2-D, 5-DOF SWIFT-type rigid ring as a ``TireModel``.
 
 Degrees of freedom: belt fore-aft and vertical position and rotation, rim rotation, axle height
-(locked for a fixed axle), plus the relaxed contact slip. Equations: :mod:`.equations`; parameters
-from ``.tir`` keys: :mod:`.parameters`; road input: :mod:`.envelope`. The theory page
-``docs/theory/rigid_ring.md`` lists every equation and interpretation.
+(locked for a fixed axle), plus the relaxed contact slip. Equations: :mod:`.equations`;
+parameters from ``.tir`` keys: :mod:`~tiremodels.rigidring.parameters`; road input:
+:mod:`.envelope`. The theory page ``docs/theory/rigid_ring.md`` lists every equation and
+interpretation.
 
 Integration: CVODES (``integrator="cvodes"``, the default, error-controlled) or a fixed-step RK4
 accumulated with CasADi ``mapaccum`` (``integrator="rk4"``, fast; its substep is set from the

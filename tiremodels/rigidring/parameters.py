@@ -2,7 +2,7 @@
 
 See ``docs/theory/rigid_ring.md`` for the derivation.
 
-The mapping (REFERENCE section 2.3; every interpretation is listed in the theory page):
+The mapping (REFERENCE section 2.3; every interpretation is listed in the theory page)::
 
     c_bx = c_bz = BELT_MASS (2 pi FREQ_LONG)^2
     k_bx = k_bz = 2 DAMP_LONG BELT_MASS (2 pi FREQ_LONG)
@@ -11,11 +11,11 @@ The mapping (REFERENCE section 2.3; every interpretation is listed in the theory
     1 / C_z = 1 / c_bz + 1 / c_rz                     C_z = VERTICAL_STIFFNESS (1 + PFZ1 dpi)
     k_rz = DAMP_RESIDUAL c_rz + 2 residual_damping_ratio sqrt(c_rz BELT_MASS)
 
-plus two bounded laws of this project's choosing (the MF-Swift laws are not public):
+plus two bounded laws of this project's choosing (the MF-Swift laws are not public), the second
+in the equations of motion (:mod:`.equations`)::
 
     stiffening by load and speed:  c -> c (1 + tanh(Q_BV (Fz / FNOMIN) (|V| / LONGVL)))
     low-speed contact damping:     F_t -> F_t + DAMP_VLOW (K_x / sigma) exp(-(V/VXLOW)^2) (-V_sx)
-                                   (in the equations of motion, :mod:`.equations`)
 """
 
 from __future__ import annotations
