@@ -121,6 +121,8 @@ def test_the_responses_are_the_correlations_with_the_fe_run_and_with_the_ring_ow
     assert (tmp_path / "out" / "figures" / "reference_signals.png").is_file()
     ranking = pd.read_csv(tmp_path / "out" / "tables" / "ranking_reference_vs_self.csv")
     assert set(ranking["factor"]) == {"ELLIPS_SHIFT", "Q_RA2"}
+    assert list(ranking.columns) == ["factor", "index vs_fe", "rank vs_fe", "index vs_self",
+                                     "rank vs_self"]  # fmt: skip
 
 
 def test_a_rerun_reuses_the_reference_runs_and_one_without_its_tables_runs_again(

@@ -830,7 +830,8 @@ def _reference_sections(
     signal = str(spec.response_options.get("signal", "contact_normal_force"))
     columns = [column for column in analyses if column in sensitivity.columns]
     if len(columns) >= 2:
-        table, sentence = ranking_table(sensitivity, columns)
+        short = {column: column.removeprefix(f"{signal}_correlation_") for column in columns}
+        table, sentence = ranking_table(sensitivity.rename(columns=short), list(short.values()))
         report.add_section(
             f"Ranking against {reference.fidelity} and against the self-reference",
             f"The sensitivity index ({spec.sensitivity}) and rank of every factor when each run "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,8 @@ from tiremodels.cli import main
 from tiremodels.data import tire_file
 from tiremodels.rigidring import RigidRingTire, SolverOptions
 from tiremodels.rigs import Modal
+
+from ..conftest import REPO_ROOT
 
 # A ring that differs from the prior in every calibrated key, its rim held as the plan holds
 # the calibrated ring's (so that both see the same test and the truth is reachable).
@@ -101,13 +104,23 @@ def test_the_tir_and_the_report_are_written(
         result.write_tir(tmp_path / "missing" / "ring.tir")
 
 
-def test_the_fe_tire_calibrates_within_two_percent_on_stiffness_and_modes(
-    prior: RigidRingTire,
-) -> None:
-    from tiremodels.fetire import FETire
+#: The worked example of the theory page; the FE calibration test runs it (and so tests it).
+DOCS_EXAMPLE = REPO_ROOT / "docs" / "theory" / "calibration.md"
 
-    fe = FETire.from_tir(tire_file("205/55R16"), mesh="coarse", cavity=False)
-    result = calibrate_ring(fe, prior, progress=False)
+
+def test_the_fe_tire_calibrates_within_two_percent_on_stiffness_and_modes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    text = DOCS_EXAMPLE.read_text(encoding="utf-8")
+    blocks = re.findall(r"^```python\n(.*?)^```", text, flags=re.DOTALL | re.MULTILINE)
+    assert len(blocks) == 1 and "calibrate_ring(fe, prior)" in blocks[0]
+    monkeypatch.chdir(tmp_path)
+    namespace: dict[str, object] = {"__name__": "docs_example"}
+    exec(compile(blocks[0], str(DOCS_EXAMPLE), "exec"), namespace)
+    assert (tmp_path / "ring.tir").is_file()
+    assert (tmp_path / "ring_report" / "report.html").is_file()
+    result = namespace["result"]
+    assert isinstance(result, CalibrationResult)
     targets = result.targets.set_index("metric")
     for metric in (
         "stiffness at 4000 N",
