@@ -41,7 +41,13 @@ def test_friction_cap_derivatives_match_finite_differences(trial: float) -> None
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("steps_per_pitch", 3), ("window", 0.0), ("drift_tolerance", -1.0), ("contraction", 1.0)],
+    [
+        ("steps_per_pitch", 3),
+        ("window", 0.0),
+        ("drift_tolerance", -1.0),
+        ("contraction", 1.0),
+        ("progress", "yes"),
+    ],
 )
 def test_rolling_settings_name_the_bad_field(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=field):

@@ -39,11 +39,13 @@ import dataclasses
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pandas as pd
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from tqdm import tqdm
 
 from tiremodels._validation import require_positive
 from tiremodels.fe.assembly import Assembler
@@ -81,6 +83,9 @@ class RollingSettings:
     branch_workers : int
         Processes of a slip sweep (1 or 2): with 2 the driving and the braking branch run at
         the same time (each a spawned process that rebuilds the model, about 1 s).
+    progress : bool
+        Show a progress bar of the pitches rolled by each steady-state search (a rolling run
+        takes tens of seconds to minutes); hidden when the output is not a terminal.
     """
 
     steps_per_pitch: int = 6
@@ -90,6 +95,7 @@ class RollingSettings:
     max_corrections: int = 8
     contraction: float = 0.9
     branch_workers: int = 1
+    progress: bool = False
 
     def __post_init__(self) -> None:
         if int(self.steps_per_pitch) != self.steps_per_pitch or self.steps_per_pitch < 4:
@@ -103,6 +109,8 @@ class RollingSettings:
             raise ValueError(f"contraction = {self.contraction!r} must be in (0, 1)")
         if self.branch_workers not in (1, 2):
             raise ValueError(f"branch_workers = {self.branch_workers!r} must be 1 or 2")
+        if not isinstance(self.progress, bool):
+            raise ValueError(f"progress = {self.progress!r} must be True or False")
 
 
 @dataclass(frozen=True)
@@ -413,22 +421,46 @@ class RollingProblem:
         """
         require_positive("rolling_radius", rolling_radius, "m")
         settings = self.settings
-        n = settings.steps_per_pitch
         tolerance = settings.drift_tolerance * abs(load_scale) * max(loosen, 1.0)
         history: list[dict[str, float | str]] = []
-        means: list[float] = []
-        stiffness, wound_by, before = wind_stiffness, 0.0, 0.0
         if guess is not None:
             current = float(np.sum(state.traction))
             angle = FIRST_WIND_SHARE * (guess - current) / wind_stiffness
             angle = min(max(angle, -MAX_WIND * self.step), MAX_WIND * self.step)
             state, wound = self.wind(state, angle)
             history += wound
+        bar = tqdm(
+            desc=f"rolling at rho = {rolling_radius * 1e3:.2f} mm",
+            unit="pitch",
+            leave=False,
+            disable=None if settings.progress else True,
+        )
+        try:
+            return self._steady(state, rolling_radius, wind_stiffness, tolerance, history, bar)
+        finally:
+            bar.close()
+
+    def _steady(
+        self,
+        state: RollingState,
+        rolling_radius: float,
+        wind_stiffness: float,
+        tolerance: float,
+        history: list[dict[str, float | str]],
+        bar: tqdm[Any],
+    ) -> RollingCycle:
+        """The corrections loop of :meth:`steady` (``tolerance`` in N), one bar tick a pitch."""
+        settings = self.settings
+        n = settings.steps_per_pitch
+        means: list[float] = []
+        stiffness, wound_by, before = wind_stiffness, 0.0, 0.0
         for correction in range(settings.max_corrections + 1):
             for _ in range(MEASURED_PITCHES):
                 state, rows = self.roll(state, rolling_radius, n)
                 history += rows
                 means.append(_mean(rows, "Fx"))
+                bar.update(1)
+                bar.set_postfix(Fx=f"{means[-1]:.0f} N", correction=correction)
             first, second, third = means[-3:]
             if wound_by != 0.0:  # what the last wind-up did, the first pitch after it included
                 seen = (first - before) / wound_by
