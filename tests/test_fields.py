@@ -287,7 +287,7 @@ def test_the_command_line_writes_fields(tmp_path: Path, capsys: pytest.CaptureFi
     code = main(["run", "static", "--model", "fe:205/55R16:mesh=coarse,cavity=false",
                  "--load", "3000", "--fields", str(fields)])  # fmt: skip
     assert code == 0
-    assert "wrote 1 field files" in capsys.readouterr().out
+    assert "wrote 1 field file to" in capsys.readouterr().out
     assert sorted(p.name for p in fields.iterdir()) == [
         "README.txt",
         "structure.pvd",
@@ -323,3 +323,36 @@ def test_the_command_line_says_in_one_line_when_a_model_has_no_fields(
     error = capsys.readouterr().err.strip()
     assert "does not write fields" in error and "\n" not in error
     assert not (tmp_path / "f").exists()
+
+
+@pytest.mark.parametrize("where", ["same", "inside", "other files"])
+def test_the_command_line_refuses_a_fields_folder_it_would_destroy(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, where: str
+) -> None:
+    out = tmp_path / "out"
+    fields = {"same": out, "inside": out / "fields", "other files": tmp_path / "mine"}[where]
+    if where == "other files":
+        fields.mkdir()
+        (fields / "notes.txt").write_text("keep me")
+
+    def must_not_run(*_args: object) -> None:
+        raise AssertionError("the model ran before the folders were checked")
+
+    monkeypatch.setattr(RigidRingTire, "_run", must_not_run)
+    code = main(["run", "static", "--tire", "205/60R15", "--load", "3000", "--out", str(out),
+                 "--fields", str(fields)])  # fmt: skip
+    assert code == 2
+    error = capsys.readouterr().err
+    assert "--fields" in error and ("--out" in error or "other files" in error)
+    if where == "other files":
+        assert (fields / "notes.txt").read_text() == "keep me"
+
+
+def test_a_second_field_output_replaces_the_first(tmp_path: Path) -> None:
+    fields = tmp_path / "fields"
+    command = ["run", "static", "--model", "fe:205/55R16:mesh=coarse,cavity=false",
+               "--fields", str(fields)]  # fmt: skip
+    assert main([*command, "--load", "2000", "3000"]) == 0
+    assert len(list(fields.glob("*.vtu"))) == 2
+    assert main([*command, "--load", "3000"]) == 0  # an earlier field folder may be replaced
+    assert len(list(fields.glob("*.vtu"))) == 1

@@ -72,7 +72,8 @@ def _write(folder: Path, text: str = STUDY) -> Path:
         (('signal = "Fz"', 'signal = "Fy"'), "reference.signal: = 'Fy' must be one of"),
         (('signal = "Fz"', 'signl = "Fz"'), "reference.signl: unknown key"),
         (("cavity = false", "cavity = false, meshes = 1"), "meshes"),
-        (('fidelity = "fe"', 'fidelity = "fe-mem"'), "needs [model] reduction"),
+        (('fidelity = "fe"', 'fidelity = "fe-mem"'), "needs options.reduction = path"),
+        (('signal = "Fz"', 'signal = "axle_z"'), "reference.signal: = 'axle_z' must be one of"),
     ],
 )
 def test_a_bad_reference_table_names_the_key(
@@ -185,3 +186,43 @@ def test_the_bundled_fe_enveloping_study_parses_with_both_responses() -> None:
         ("contact_normal_force_correlation_vs_fe",),
         ("contact_normal_force_correlation_vs_self",),
     }
+
+
+def test_turning_the_self_reference_off_reruns_the_doe_and_keeps_the_fe_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out"
+    first = run_study(_write(tmp_path), out, progress=False)
+    assert first.reused == 0  # type: ignore[union-attr]
+
+    def refuse(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("the FE reference ran again")
+
+    monkeypatch.setattr(FETire, "run", refuse)  # the reference runs do not depend on it
+    text = STUDY + "self_reference = false\n"
+    second = run_study(_write(tmp_path, text), out, progress=False)
+    runs = second.runs  # type: ignore[union-attr]
+    assert second.reused == 0  # type: ignore[union-attr]  # other responses: other run keys
+    assert "contact_normal_force_correlation_vs_self" not in runs.columns
+    pd.testing.assert_series_equal(
+        runs["contact_normal_force_correlation_vs_fe"],
+        first.runs["contact_normal_force_correlation_vs_fe"],  # type: ignore[union-attr]
+    )
+    assert "Ranking against fe" not in (out / "report.html").read_text()
+
+
+def test_a_study_at_two_speeds_ranks_each_speed_against_its_own_self_reference(
+    tmp_path: Path,
+) -> None:
+    text = STUDY.replace("speed_kph = 5.0", "speed_kph = [5.0, 10.0]")
+    run_study(_write(tmp_path, text), tmp_path / "out", progress=False)
+    report = (tmp_path / "out" / "report.html").read_text()
+    for speed in ("5", "10"):
+        assert f"Ranking against fe and against the self-reference at {speed} km/h" in report
+        ranking = pd.read_csv(
+            tmp_path / "out" / "tables" / f"ranking_reference_vs_self_at_{speed}.csv"
+        )
+        assert list(ranking.columns)[1:] == [
+            f"index vs_fe@{speed}", f"rank vs_fe@{speed}",
+            f"index vs_self@{speed}", f"rank vs_self@{speed}",
+        ]  # fmt: skip

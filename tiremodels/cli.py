@@ -128,6 +128,34 @@ def _model(args: argparse.Namespace) -> TireModel:
     return build_model(spec.fidelity, resolve_tire(spec.tire), spec.options)
 
 
+def _check_fields_folder(fields: str | None, out: str | None) -> None:
+    """Refuse a ``--fields`` folder that writing would destroy, before anything runs.
+
+    The field folder is replaced whole (atomically), so it must not be, contain or lie inside
+    ``--out``, and an existing non-empty folder must hold an earlier field output (its
+    ``README.txt`` and a ``.pvd`` collection), not other files.
+    """
+    if fields is None:
+        return
+    target = Path(fields).resolve()
+    if out is not None:
+        other = Path(out).resolve()
+        if target == other or other in target.parents or target in other.parents:
+            raise ValueError(
+                f"--fields {fields}: must be another folder than --out {out}, neither inside "
+                "the other (each is replaced whole when written)"
+            )
+    if target.exists():
+        if not target.is_dir():
+            raise ValueError(f"--fields {fields}: exists and is not a folder")
+        earlier = (target / "README.txt").is_file() and any(target.glob("*.pvd"))
+        if any(target.iterdir()) and not earlier:
+            raise ValueError(
+                f"--fields {fields}: the folder exists and holds other files than an earlier "
+                "field output (it would be replaced whole); give a new or empty folder"
+            )
+
+
 def _write_fields(result: StaticLoadResult | RoadRunResult, target: str) -> str:
     """Write a result's field history into the folder ``target``; a one-line summary."""
     from tiremodels.report import atomic_folder
@@ -137,7 +165,8 @@ def _write_fields(result: StaticLoadResult | RoadRunResult, target: str) -> str:
     out = Path(target)
     with atomic_folder(out) as folder:
         files = fields.write(folder)
-    return f"wrote {len(files)} field files to {out} ({', '.join(fields.meshes)}; README.txt)"
+    noun = "file" if len(files) == 1 else "files"
+    return f"wrote {len(files)} field {noun} to {out} ({', '.join(fields.meshes)}; README.txt)"
 
 
 def _run_cleat(args: argparse.Namespace) -> int:
@@ -147,6 +176,7 @@ def _run_cleat(args: argparse.Namespace) -> int:
     from tiremodels.rigs import Modal, RoadRun, RoadRunResult
     from tiremodels.road import parse_road_spec
 
+    _check_fields_folder(args.fields, args.out)
     road = parse_road_spec(args.cleat)
     speed = args.speed_kph / 3.6
     model = _model(args)
@@ -201,6 +231,7 @@ def _run_static(args: argparse.Namespace) -> int:
     from tiremodels.report import atomic_folder
     from tiremodels.rigs import StaticLoad, StaticLoadResult
 
+    _check_fields_folder(args.fields, args.out)
     model = _model(args)
     fields = args.fields is not None
     if args.load is not None:

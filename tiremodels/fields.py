@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -277,7 +278,9 @@ class FieldHistory:
         Besides the ``.vtu`` files (one per mesh and output, ``structure_0000.vtu``, ...), one
         ParaView collection per mesh (``structure.pvd``: the files with their times; open it
         in ParaView for the time series) and ``README.txt`` (fields, units, blocks, outputs).
-        The folder is created if needed; files of the same names are replaced.
+        The folder is created if needed. Each file is written under a temporary name and moved
+        into place, so no reader sees a half-written file; ``.vtu`` files of the same meshes
+        left from an earlier, longer output are removed, other files are left alone.
 
         Returns
         -------
@@ -296,11 +299,24 @@ class FieldHistory:
         for index in range(len(self.frames)):
             for name in self.meshes:
                 path = out / self.file_name(index, name)
-                meshio.write(path, self.to_meshio(index, name), file_format="vtu")
+                staging = path.with_name(f".{path.name}.tmp")
+                try:
+                    meshio.write(staging, self.to_meshio(index, name), file_format="vtu")
+                    os.replace(staging, path)
+                finally:
+                    staging.unlink(missing_ok=True)
                 written.append(path)
-        for name in self.meshes:
-            (out / f"{name}.pvd").write_text(self._collection(name), encoding="utf-8")
-        (out / "README.txt").write_text(self._readme(), encoding="utf-8")
+        kept = set(written)
+        for name in self.meshes:  # frames of an earlier, longer output of the same mesh
+            for stale in out.glob(f"{name}_*.vtu"):
+                if stale not in kept and stale.stem.removeprefix(f"{name}_").isdigit():
+                    stale.unlink()
+        texts = {f"{name}.pvd": self._collection(name) for name in self.meshes}
+        texts["README.txt"] = self._readme()
+        for file_name, text in texts.items():
+            staging = out / f".{file_name}.tmp"
+            staging.write_text(text, encoding="utf-8")
+            os.replace(staging, out / file_name)
         logger.info("wrote %d field files to %s", len(written), out)
         return written
 

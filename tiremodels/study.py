@@ -525,7 +525,8 @@ def study_tasks(
         if options:
             suffix = "-m" + sha256(canonical_json(options).encode()).hexdigest()[:8]
         if spec.reference is not None:
-            suffix += "-ref" + spec.reference.digest
+            signal = str(spec.response_options.get("signal", "contact_normal_force"))
+            suffix += spec.reference.run_suffix(signal)
         for speed in spec.speeds_kph:
             job = Evaluation(
                 fidelity=spec.fidelity,
@@ -619,6 +620,12 @@ def _analyse_speed(
 ) -> None:
     """Analyse every response at one speed into ``analyses``."""
     at_speed = ok[ok["speed_kph"] == speed]
+    absent = [name for name in spec.response_names if name not in ok.columns]
+    if absent and not ok.empty:
+        raise StudyError(
+            f"{spec.name}: the stored runs have no response {absent[0]!r} (recorded for "
+            "another response definition); run the study into a new folder"
+        )
     for response in spec.response_names:
         column = _column_name(response, speed, spec.speeds_kph)
         replicates = at_speed.pivot_table(
@@ -828,17 +835,22 @@ def _reference_sections(
 ) -> None:
     """The report's sections on the reference model: its runs, and the rankings side by side."""
     signal = str(spec.response_options.get("signal", "contact_normal_force"))
-    columns = [column for column in analyses if column in sensitivity.columns]
-    if len(columns) >= 2:
-        short = {column: column.removeprefix(f"{signal}_correlation_") for column in columns}
+    names = reference.response_names(signal)
+    for speed in spec.speeds_kph if reference.self_reference else ():
+        pair = [_column_name(name, speed, spec.speeds_kph) for name in names]
+        if not all(column in sensitivity.columns for column in pair):
+            continue  # a response without an analysis (its notes say why)
+        short = {column: column.removeprefix(f"{signal}_correlation_") for column in pair}
         table, sentence = ranking_table(sensitivity.rename(columns=short), list(short.values()))
+        at = f" at {speed:g} km/h" if len(spec.speeds_kph) > 1 else ""
         report.add_section(
-            f"Ranking against {reference.fidelity} and against the self-reference",
+            f"Ranking against {reference.fidelity} and against the self-reference{at}",
             f"The sensitivity index ({spec.sensitivity}) and rank of every factor when each run "
             f"is correlated with the {reference.fidelity} model's {reference.signal} and with "
             f"the {spec.fidelity} model at the tire's own file values. {sentence}",
         )
-        report.add_table("ranking_reference_vs_self", table)
+        suffix = f"_at_{speed:g}".replace(".", "_") if at else ""
+        report.add_table(f"ranking_reference_vs_self{suffix}", table)
     options = ", ".join(f"{k} = {v}" for k, v in reference.options.items()) or "defaults"
     records = references.records
     report.add_section(
@@ -859,7 +871,8 @@ def _reference_sections(
     report.add_table(
         "reference_runs",
         records[[c for c in shown if c in records.columns]],
-        "Wall times [s] of the reference and base runs, and the peaks of their signals [N].",
+        "Wall times [s] of the reference and base runs, and the largest value of each one's "
+        "signal.",
     )
 
 

@@ -17,10 +17,11 @@ tire:
 Every noise condition (tire, road, load) at every speed is one reference task of the resumable
 runner, before the DOE runs: it runs the reference model and the base model (file values) on the
 study's rig and writes both time series into ``OUT/references/results/<key>/`` (atomically)
-before its record (``OUT/references/runs/``), so a rerun reuses them. Each DOE run then receives
-the two signals with its payload (they are small), so workers on a Dask cluster need no shared
-file system for them. The report shows the reference signals beside the base model's and sets the
-factor ranking against the reference beside the ranking against the self-reference and the paper.
+before its record (``OUT/references/runs/``), so a rerun reuses them: on a Dask cluster, OUT
+must be on a file system the workers share (``docs/dask.md``). Each DOE run then receives the
+two signals with its payload (they are small), so the DOE runs themselves need no shared folder.
+The report shows the reference signals beside the base model's and sets the factor ranking
+against the reference beside the ranking against the self-reference and the paper.
 """
 
 from __future__ import annotations
@@ -40,13 +41,13 @@ from scipy import stats
 
 from tiremodels.doe.runner import RunStore, Task, canonical_json, run_tasks
 from tiremodels.report import atomic_folder
-from tiremodels.rigs import ROAD_RUN_TABLE
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from tiremodels.mor.snapshots import SnapshotPlan
     from tiremodels.mor.training import TrainingSpec
-    from tiremodels.study import StudySpec
+    from tiremodels.study import Evaluation, StudySpec
 
 logger = logging.getLogger(__name__)
 
@@ -59,8 +60,9 @@ __all__ = [
     "run_references",
 ]
 
-#: Columns a reference signal may name (those of a road run).
-SIGNALS = tuple(column.name for column in ROAD_RUN_TABLE if column.name not in ("t", "x"))
+#: Columns a reference signal may name: the forces every road-running model records (the
+#: effective road, axle height and spin are model-specific or constant on a fixed axle).
+SIGNALS = ("Fz", "Fx", "My", "contact_normal_force")
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,11 @@ class ReferenceSpec:
         if self.self_reference:
             names.append(f"{signal}_correlation_vs_self")
         return names
+
+    def run_suffix(self, signal: str) -> str:
+        """The part of a DOE run's key that says what the run is correlated with."""
+        names = ",".join(self.response_names(signal))
+        return f"-ref{self.digest}{sha256(names.encode()).hexdigest()[:4]}"
 
     @property
     def digest(self) -> str:
@@ -159,6 +166,12 @@ def parse_reference(
         raise fail("options", f"= {options!r} must be a table")
     options = dict(options)
     _check_model_options(models[fidelity], fidelity, options, f"{source} [reference]")
+    if fidelity == "fe-mem" and "reduction" not in options and "reduction" not in table:
+        raise fail(
+            "fidelity",
+            "'fe-mem' needs options.reduction = path of a reduction.npz, or a "
+            "[reference.reduction] table to train one",
+        )
     training = parse_reduction_table(table, fidelity, options, f"{source} [reference]", folder)
     signal = table.get("signal", "Fz")
     if signal not in SIGNALS:
@@ -185,7 +198,7 @@ class ReferenceJob:
     reference_fidelity: str
     reference_options: Mapping[str, Any]
     reference_signal: str
-    base: Any  # a tiremodels.study.Evaluation with empty settings
+    base: Evaluation  # the study's run of this condition (its settings are not used)
     folder: str
 
 
@@ -230,6 +243,12 @@ def evaluate_reference(job: ReferenceJob) -> dict[str, float]:
     signal = str(base.response_options.get("signal", "contact_normal_force"))
     reference_table = getattr(reference, "timeseries")  # noqa: B009 - a RoadRunResult
     own_table = getattr(own, "timeseries")  # noqa: B009
+    for table, column, model in ((reference_table, job.reference_signal, reference_model),
+                                 (own_table, signal, base_model)):  # fmt: skip
+        if column not in table.columns:
+            raise KeyError(
+                f"{model.describe()} records no {column!r}; its road run has {list(table.columns)}"
+            )
     with atomic_folder(Path(job.folder)) as staging:
         reference_table.to_csv(staging / "reference.csv", index=False)
         own_table.to_csv(staging / "base.csv", index=False)
@@ -244,7 +263,7 @@ def evaluate_reference(job: ReferenceJob) -> dict[str, float]:
     }
 
 
-def condition_key(job: Any, digest: str) -> str:
+def condition_key(job: Evaluation, digest: str) -> str:
     """The key of one condition's reference task (tire, road, load, speed, reference)."""
     text = canonical_json(
         {
@@ -262,7 +281,7 @@ def condition_key(job: Any, digest: str) -> str:
     return f"{tire}-{road}-{job.load:g}N-{job.speed_kph:g}kph-{condition}-{digest}"
 
 
-def condition_of(job: Any) -> tuple[str, str, float, float]:
+def condition_of(job: Evaluation) -> tuple[str, str, float, float]:
     """What a DOE run shares with its reference: (tire, road, load, speed)."""
     return (job.tire, job.road, job.load, job.speed_kph)
 
@@ -285,16 +304,33 @@ class ReferenceRuns:
 def run_references(
     spec: StudySpec,
     reference: ReferenceSpec,
-    jobs: Sequence[Any],
+    jobs: Sequence[Evaluation],
     folder: Path,
     reference_options: Mapping[str, Mapping[str, Any]] | None = None,
     **runner: Any,
 ) -> ReferenceRuns:
     """Run (or reuse) the reference of every condition the DOE runs ``jobs`` need.
 
-    ``reference_options`` maps a tire to the reference model's options when they differ per tire
-    (a trained reduction). The records go to ``folder/runs/``, the time series to
-    ``folder/results/<key>/``.
+    Parameters
+    ----------
+    spec : StudySpec
+        The study (its name labels the progress bar and the messages).
+    reference : ReferenceSpec
+        The reference model.
+    jobs : sequence of Evaluation
+        The DOE runs; one reference task per distinct (tire, road, load, speed).
+    folder : Path
+        Where the records (``folder/runs/``) and time series (``folder/results/<key>/``) go.
+    reference_options : mapping, optional
+        Tire -> the reference model's options when they differ per tire (a trained reduction).
+    **runner
+        ``executor``, ``workers``, ``scheduler``, ``retry_failed``, ``progress`` of
+        :func:`~tiremodels.doe.runner.run_tasks`.
+
+    Returns
+    -------
+    ReferenceRuns
+        The signals of every condition, the task records and where the time series are.
 
     Raises
     ------
@@ -324,7 +360,7 @@ def run_references(
             reference_options=options,
             reference_signal=reference.signal,
             base=job,
-            folder=str(folder / "results" / key),
+            folder=str((folder / "results" / key).resolve()),
         )
         labels = {
             "tire": Path(job.tire).stem or "default",
@@ -402,9 +438,20 @@ def reference_figure(
 def ranking_table(sensitivity: pd.DataFrame, columns: Sequence[str]) -> tuple[pd.DataFrame, str]:
     """The factors ranked by their sensitivity index in each column, side by side.
 
-    Returns the table (factor, then index and rank per column, sorted by the first column's
-    rank) and a sentence with the Spearman rank correlation of the first two columns and the
-    overlap of their three most sensitive factors.
+    Parameters
+    ----------
+    sensitivity : pandas.DataFrame
+        Sensitivity indices [-], factors as rows, responses as columns.
+    columns : sequence of str
+        The responses to set side by side (absent ones are left out).
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        Factor, then index and rank (1 = most sensitive) per column, by the first column's rank.
+    sentence : str
+        The Spearman rank correlation of the first two columns and the overlap of their three
+        most sensitive factors.
     """
     present = [column for column in columns if column in sensitivity.columns]
     table = pd.DataFrame(index=sensitivity.index)
@@ -431,7 +478,7 @@ def ranking_table(sensitivity: pd.DataFrame, columns: Sequence[str]) -> tuple[pd
     return table.rename_axis("factor").reset_index(), sentence
 
 
-def training_plan_for(spec: StudySpec, reference: ReferenceSpec) -> Any:
+def training_plan_for(spec: StudySpec, reference: ReferenceSpec) -> SnapshotPlan:
     """The snapshot plan of an ``fe-mem`` reference: the study's first road and load."""
     from tiremodels.rigs import RoadRun
     from tiremodels.study import _road
@@ -455,7 +502,24 @@ def correlations(
     signals: ReferenceSignals, x: np.ndarray, values: np.ndarray, reference: ReferenceSpec,
     signal: str,
 ) -> dict[str, float]:  # fmt: skip
-    """The responses of one run: its signal against the reference (and against its base run)."""
+    """The responses of one run: its signal against the reference (and against its base run).
+
+    Parameters
+    ----------
+    signals : ReferenceSignals
+        The condition's reference and base signals.
+    x, values : numpy.ndarray
+        The run's road positions [m] and its ``signal``.
+    reference : ReferenceSpec
+        Names the responses and says whether the self-reference is one.
+    signal : str
+        The study's ``[response] signal``.
+
+    Returns
+    -------
+    dict of str to float
+        Pearson correlations [-] over the common range of road positions.
+    """
     from tiremodels.signals import correlation
 
     names = reference.response_names(signal)
