@@ -116,3 +116,23 @@ def test_per_group_sampling_meets_the_tolerance() -> None:
     assert 0 < result.n_elements <= 2 * 6  # a vertex of each rank-3 cone
     split = result.per_group({"big": 40, "small": 40})
     assert split["big"][0].size >= 1 and split["small"][0].size >= 1
+
+
+def test_the_reduced_press_writes_the_full_fields_and_its_road_run_refuses(
+    reduced: ReducedFETire,
+) -> None:
+    pytest.importorskip("meshio")
+    from tiremodels.rigs import FieldsUnavailableError
+
+    rig = StaticLoad(loads=(3000.0,), fields=True)
+    full = reduced.full.run(rig).fields  # type: ignore[attr-defined]
+    mor = reduced.run(rig).fields  # type: ignore[attr-defined]
+    assert full is not None and mor is not None
+    u_full = full.frames[0].point_data["structure"]["displacement"]
+    u_mor = mor.frames[0].point_data["structure"]["displacement"]
+    # the reduced press is within 1 % in deflection: its displacement field is close everywhere
+    assert np.abs(u_mor - u_full).max() < 0.02 * np.abs(u_full).max()
+    road = RoadRun(road=parse_road_spec("trapezoid:height=0.01,top_length=0.05,ramp_length=0.01"),
+                   speed=10.0, load=3000.0, distance=0.05, fields=True)  # fmt: skip
+    with pytest.raises(FieldsUnavailableError, match="ReducedFETire does not write fields"):
+        reduced.run(road)
