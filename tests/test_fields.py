@@ -321,7 +321,7 @@ def test_the_command_line_says_in_one_line_when_a_model_has_no_fields(
                  "--fields", str(tmp_path / "f")])  # fmt: skip
     assert code == 2
     error = capsys.readouterr().err.strip()
-    assert "does not write fields" in error and "\n" not in error
+    assert "does not write fields" in error and "drop --fields" in error and "\n" not in error
     assert not (tmp_path / "f").exists()
 
 
@@ -356,3 +356,12 @@ def test_a_second_field_output_replaces_the_first(tmp_path: Path) -> None:
     assert len(list(fields.glob("*.vtu"))) == 2
     assert main([*command, "--load", "3000"]) == 0  # an earlier field folder may be replaced
     assert len(list(fields.glob("*.vtu"))) == 1
+
+
+def test_the_command_line_refuses_an_integrator_with_a_model_spec(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code = main(["run", "static", "--model", "rigid-ring:205/60R15", "--integrator", "rk4",
+                 "--load", "3000"])  # fmt: skip
+    assert code == 2
+    assert "--integrator rk4 is for the rigid ring of --tire" in capsys.readouterr().err

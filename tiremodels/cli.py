@@ -28,7 +28,7 @@ from tiremodels import __version__
 
 if TYPE_CHECKING:
     from tiremodels.model import TireModel
-    from tiremodels.rigs import RoadRunResult, StaticLoadResult
+    from tiremodels.rigs import Rig, RigResult, RoadRunResult, StaticLoadResult
 
 logger = logging.getLogger("tiremodels")
 
@@ -114,8 +114,14 @@ def _model(args: argparse.Namespace) -> TireModel:
     from tiremodels.rigidring import RigidRingTire, SolverOptions
 
     if args.model is None:
+        integrator: Literal["cvodes", "rk4"] = args.integrator or "cvodes"
         return RigidRingTire.from_tir(
-            resolve_tire(args.tire), solver=SolverOptions(integrator=args.integrator)
+            resolve_tire(args.tire), solver=SolverOptions(integrator=integrator)
+        )
+    if args.integrator is not None:
+        raise ValueError(
+            f"--integrator {args.integrator} is for the rigid ring of --tire; with --model, "
+            "give the model's options in its SPEC (e.g. rigid-ring:205/60R15:integrator=rk4)"
         )
     spec = parse_model_spec(args.model)
     if getattr(registered_models()[spec.fidelity], "from_tir", None) is None:
@@ -154,6 +160,20 @@ def _check_fields_folder(fields: str | None, out: str | None) -> None:
                 f"--fields {fields}: the folder exists and holds other files than an earlier "
                 "field output (it would be replaced whole); give a new or empty folder"
             )
+
+
+def _run_with_fields(model: TireModel, rig: Rig, args: argparse.Namespace) -> RigResult:
+    """``model.run(rig)``, the refusal of fields said in the command line's terms."""
+    from tiremodels.rigs import FieldsUnavailableError
+
+    try:
+        return model.run(rig)
+    except FieldsUnavailableError as error:
+        shown = args.model or f"the rigid ring of --tire {args.tire}"
+        raise ValueError(
+            f"--fields: {shown} writes no fields for this test ({error}); drop --fields, or "
+            "run an FE or NPT model, e.g. --model fe:205/55R16:mesh=coarse"
+        ) from error
 
 
 def _write_fields(result: StaticLoadResult | RoadRunResult, target: str) -> str:
@@ -196,7 +216,7 @@ def _run_cleat(args: argparse.Namespace) -> int:
             road, speed, after=args.after, start=args.start, min_duration=1.0 if ring else 0.0,
             **options,
         )  # fmt: skip
-    result = model.run(rig)
+    result = _run_with_fields(model, rig, args)
     assert isinstance(result, RoadRunResult)
     modes = None
     if ring:  # the ring's modes mark the spectrum (the FE tire's Modal is a longer run)
@@ -238,7 +258,7 @@ def _run_static(args: argparse.Namespace) -> int:
         rig = StaticLoad(loads=tuple(args.load), fields=fields)
     else:
         rig = StaticLoad(deflections=tuple(args.deflection), fields=fields)
-    result = model.run(rig)
+    result = _run_with_fields(model, rig, args)
     assert isinstance(result, StaticLoadResult)
     curve = result.curve
     for _, row in curve.iterrows():
@@ -271,8 +291,9 @@ def _add_model_options(parser: argparse.ArgumentParser, what: str) -> None:
         "npt:-:mesh=coarse (a model not built from a .tir file takes '-')",
     )  # fmt: skip
     parser.add_argument(
-        "--integrator", choices=("cvodes", "rk4"), default="cvodes", help="with --tire"
-    )
+        "--integrator", choices=("cvodes", "rk4"), default=None,
+        help="with --tire: the ring's integrator (default cvodes)",
+    )  # fmt: skip
     parser.add_argument(
         "--fields", metavar="DIR", default=None,
         help="also write the FE fields (deformed mesh, displacement, stress, contact and cavity "
