@@ -7,7 +7,8 @@
     The column schema (:class:`tiremodels.rigs.Column`: name, unit, meaning, required) of every
     table of one result class of :mod:`tiremodels.rigs`, e.g. ``StaticLoadResult``.
 ``supported-rigs``
-    Which rigs every registered fidelity (:func:`tiremodels.model.registered_models`) runs.
+    Which rigs every registered fidelity (:func:`tiremodels.model.registered_models`) runs, and
+    for which it writes the field history (``field_rigs``).
 
 The directives build docutils nodes directly, so they render the same from MyST and from
 reStructuredText.
@@ -31,6 +32,13 @@ def _cell(content: str | nodes.Node) -> nodes.entry:
     else:
         entry += nodes.paragraph(text=content)
     return entry
+
+
+def _mark(runs: bool, fields: bool) -> str:
+    """A cell of the fidelity x rig matrix: runs it, and writes its fields (``fields=True``)."""
+    if not runs:
+        return "-"
+    return "yes, with fields" if fields else "yes"
 
 
 def _literal(text: str) -> nodes.paragraph:
@@ -137,7 +145,10 @@ class SupportedRigs(Directive):
         rows: list[list[str | nodes.Node]] = []
         for fidelity, cls in registered_models().items():
             marks: list[str | nodes.Node] = [
-                "yes" if any(issubclass(rig, s) for s in cls.supported_rigs) else "-"
+                _mark(
+                    any(issubclass(rig, s) for s in cls.supported_rigs),
+                    any(issubclass(rig, s) for s in cls.field_rigs),
+                )
                 for rig in ALL_RIGS
             ]
             rows.append([_literal(fidelity), _literal(cls.__name__), *marks])
