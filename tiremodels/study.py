@@ -54,6 +54,7 @@ from tiremodels.doe.responses import (
 )
 from tiremodels.doe.runner import RunStore, Task, canonical_json, run_tasks
 from tiremodels.model import TireModel, registered_models
+from tiremodels.mor.snapshots import SnapshotPlan
 from tiremodels.mor.training import TrainingSpec, ensure_reduction
 from tiremodels.report import Report
 from tiremodels.rigs import RoadRun, RoadRunResult
@@ -68,7 +69,6 @@ from tiremodels.study_reference import (
     ranking_table,
     reference_figure,
     run_references,
-    training_plan_for,
 )
 
 if TYPE_CHECKING:
@@ -879,6 +879,22 @@ def _reference_sections(
 # ------------------------------------------------------------------------------ entry point
 
 
+def _training_plan(spec: StudySpec, training: TrainingSpec) -> SnapshotPlan:
+    """Where a study's reductions are trained: its first road and load, its lowest speed."""
+    noise = {factor.name: factor for factor in spec.noise}
+    road = str(noise["road"].levels[0])
+    load = float(noise["load"].levels[0])
+    speed = min(spec.speeds_kph)
+    rig = RoadRun.past_feature(
+        _road(road), speed / 3.6, after=spec.after, start=spec.start, load=load,
+        axle=spec.axle, sample_rate=spec.sample_rate,
+    )  # fmt: skip
+    return training.plan(
+        road=road, speed_kph=speed, load=load, start=rig.start,
+        distance=rig.speed * rig.run_duration, sample_rate=spec.sample_rate,
+    )  # fmt: skip
+
+
 def _train_reductions(
     spec: StudySpec,
     folder: Path,
@@ -892,18 +908,8 @@ def _train_reductions(
     """
     if spec.training is None:
         return None
+    plan = _training_plan(spec, spec.training)
     noise = {factor.name: factor for factor in spec.noise}
-    road = str(noise["road"].levels[0])
-    load = float(noise["load"].levels[0])
-    speed = min(spec.speeds_kph)
-    rig = RoadRun.past_feature(
-        _road(road), speed / 3.6, after=spec.after, start=spec.start, load=load,
-        axle=spec.axle, sample_rate=spec.sample_rate,
-    )  # fmt: skip
-    plan = spec.training.plan(
-        road=road, speed_kph=speed, load=load, start=rig.start,
-        distance=rig.speed * rig.run_duration, sample_rate=spec.sample_rate,
-    )  # fmt: skip
     options: dict[str, dict[str, Any]] = {}
     for tire in noise["tire"].levels:
         path = ensure_reduction(
@@ -930,7 +936,7 @@ def _run_references(
     place = folder / "references"
     per_tire: dict[str, dict[str, Any]] | None = None
     if reference.training is not None:
-        plan = training_plan_for(spec, reference)
+        plan = _training_plan(spec, reference.training)
         per_tire = {}
         for tire in {str(task.payload.tire) for task in tasks}:
             path = ensure_reduction(

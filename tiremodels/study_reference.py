@@ -45,7 +45,6 @@ from tiremodels.report import atomic_folder
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from tiremodels.mor.snapshots import SnapshotPlan
     from tiremodels.mor.training import TrainingSpec
     from tiremodels.study import Evaluation, StudySpec
 
@@ -294,11 +293,18 @@ class ReferenceRuns:
     records: pd.DataFrame
     folder: Path
     keys: dict[tuple[str, str, float, float], str]
+    _tables: dict[tuple[str, str, float, float], dict[str, pd.DataFrame]] = field(
+        default_factory=dict, repr=False
+    )
 
     def tables(self, condition: tuple[str, str, float, float]) -> dict[str, pd.DataFrame]:
-        """The reference and base time series of one condition (read from the results folder)."""
-        place = self.folder / "results" / self.keys[condition]
-        return {name: pd.read_csv(place / f"{name}.csv") for name in ("reference", "base")}
+        """The reference and base time series of one condition (read once from the results)."""
+        if condition not in self._tables:
+            place = self.folder / "results" / self.keys[condition]
+            self._tables[condition] = {
+                name: pd.read_csv(place / f"{name}.csv") for name in ("reference", "base")
+            }
+        return self._tables[condition]
 
 
 def run_references(
@@ -476,26 +482,6 @@ def ranking_table(sensitivity: pd.DataFrame, columns: Sequence[str]) -> tuple[pd
             + (f" ({', '.join(shared)})." if shared else ".")
         )
     return table.rename_axis("factor").reset_index(), sentence
-
-
-def training_plan_for(spec: StudySpec, reference: ReferenceSpec) -> SnapshotPlan:
-    """The snapshot plan of an ``fe-mem`` reference: the study's first road and load."""
-    from tiremodels.rigs import RoadRun
-    from tiremodels.study import _road
-
-    assert reference.training is not None
-    noise = {factor.name: factor for factor in spec.noise}
-    road = str(noise["road"].levels[0])
-    load = float(noise["load"].levels[0])
-    speed = min(spec.speeds_kph)
-    rig = RoadRun.past_feature(
-        _road(road), speed / 3.6, after=spec.after, start=spec.start, load=load,
-        axle=spec.axle, sample_rate=spec.sample_rate,
-    )  # fmt: skip
-    return reference.training.plan(
-        road=road, speed_kph=speed, load=load, start=rig.start,
-        distance=rig.speed * rig.run_duration, sample_rate=spec.sample_rate,
-    )  # fmt: skip
 
 
 def correlations(
