@@ -8,9 +8,13 @@ For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study m
    (then the offline times are those stored with it);
 2. **sizes**: structural + cavity dofs and evaluated elements, full vs reduced, and the ratios;
 3. **online**: the same rolling road run (``--road`` at 80 km/h, 4000 N, axle locked,
-   2000 Hz, ``--duration`` s after the 0.05 s lead-in) on both models, after both found their
-   free-rolling state (timed separately as set-up); the wall-time ratio of the runs is the
-   speed-up, measured in the same process one after the other;
+   2000 Hz, ``--duration`` s after the 0.05 s lead-in) on the full model and on the reduced
+   one, after each found its free-rolling state (timed separately as set-up); the wall-time
+   ratio of the runs is the speed-up, measured in the same process one after the other. The
+   reduced model runs twice: as shipped (compiled kernels for the residual, the structural
+   tangent kept between Newton iterations) and with the full model's NumPy kernels and full
+   Newton (``kernels="numpy", reuse_tangent=False``), which separates what the reduction
+   gains from what the solver gains;
 4. **accuracy**: vertical hub-force PSD per third-octave band 20-400 Hz (largest band error
    in dB), time-history correlation of Fz and Fx, static load-deflection at 4000 N and the
    hub-fixed modal frequencies (unloaded, below 300 Hz), reduced against full;
@@ -114,7 +118,9 @@ def main() -> None:
         duration=args.duration, sample_rate=SAMPLE_RATE,
     )  # fmt: skip
     setups, runs, series = {}, {}, {}
-    for name, model in (("full", full), ("reduced", reduced)):
+    same_kernels = ReducedFETire(full, reduction, kernels="numpy", reuse_tangent=False)
+    models = (("full", full), ("reduced", reduced), ("reduced, NumPy kernels", same_kernels))
+    for name, model in models:
         clock = time.perf_counter()
         model.system.free_rolling(LOAD, SPEED)
         setups[name] = time.perf_counter() - clock
@@ -123,11 +129,18 @@ def main() -> None:
         runs[name] = time.perf_counter() - clock
         print(f"{name}: set-up {setups[name]:.2f} s, run {runs[name]:.2f} s")
     speedup = runs["full"] / runs["reduced"]
+    same_speedup = runs["full"] / runs["reduced, NumPy kernels"]
     with_setup = (runs["full"] + setups["full"]) / (runs["reduced"] + setups["reduced"])
     saving = runs["full"] - runs["reduced"]
     break_even = math.ceil(offline_total / saving) if saving > 0 else math.inf
     print(f"speed-up of the run: {speedup:.1f}x ({with_setup:.1f}x with the set-up); "
+          f"with the NumPy kernels and full Newton: {same_speedup:.1f}x; "
           f"break-even after {break_even} runs of {args.duration:g} s")  # fmt: skip
+    same = series["reduced, NumPy kernels"]
+    agreement = {c: correlation(same["t"], same[c], series["reduced"]["t"], series["reduced"][c])
+                 for c in ("Fz", "Fx")}  # fmt: skip
+    print(f"reduced as shipped against NumPy kernels and full Newton: correlation Fz "
+          f"{agreement['Fz']:.5f}, Fx {agreement['Fx']:.5f}")  # fmt: skip
 
     a, b = series["full"], series["reduced"]
     band_error, band = _band_errors(a["Fz"].to_numpy(), b["Fz"].to_numpy())
@@ -162,6 +175,8 @@ def main() -> None:
                     "mesh": args.mesh, "dofs": [n_full, n_reduced],
                     "elements": [elements, evaluated], "offline": offline,
                     "setup": setups, "run": runs, "speedup": speedup,
+                    "speedup_numpy_kernels_full_newton": same_speedup,
+                    "shipped_vs_numpy_correlation": agreement,
                     "break_even": break_even, "band_error_dB": band_error,
                     "correlation": corr, "static_deflection_error": deflection_error,
                     "static_stiffness_error": stiffness_error, "modal_error": modal_error,

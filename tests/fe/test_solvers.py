@@ -494,6 +494,49 @@ def test_cutbacks_halve_a_step_that_newton_cannot_take() -> None:
     assert np.isfinite(history.displacement[-1]).all()
 
 
+def test_a_step_that_fails_with_a_reused_tangent_is_retried_with_a_new_one() -> None:
+    times = np.linspace(0.0, 0.05, 6)
+
+    def stiff(u: Vector) -> tuple[Vector, Vector]:
+        return 1e4 * u + 1e6 * u**3, np.diag(1e4 + 3e6 * u**2)
+
+    class Reused:
+        """The stiff spring's residual with a tangent kept from its first evaluation."""
+
+        def __init__(self, scale: float) -> None:
+            self.scale, self.tangent, self.refreshes, self.steps = scale, None, 0, 0
+
+        def __call__(self, u: Vector) -> tuple[Vector, Vector]:
+            residual, tangent = stiff(u)
+            if self.tangent is None:
+                self.tangent = self.scale * tangent
+            return residual, self.tangent
+
+        def accepted(self, iterations: int) -> None:
+            self.steps += 1
+
+        def refresh(self) -> bool:
+            retry = self.scale != 1.0
+            self.tangent, self.scale = None, 1.0  # exact from here on
+            self.refreshes += 1
+            return retry
+
+    # kept at a hundred times the true stiffness, modified Newton creeps and cannot converge
+    hopeless = Reused(100.0)
+    with pytest.raises(ConvergenceError):
+        integrate(np.eye(1), None, hopeless, no_load(1), [0.01], [0.0], times, max_iterations=8)
+    assert hopeless.refreshes == 0
+    refreshed = Reused(100.0)
+    history = integrate(
+        np.eye(1), None, refreshed, no_load(1), [0.01], [0.0], times, max_iterations=8,
+        tangent_reuse=refreshed,
+    )  # fmt: skip
+    assert refreshed.refreshes == 1
+    assert refreshed.steps == times.size - 1  # told of every accepted step
+    exact = integrate(np.eye(1), None, stiff, no_load(1), [0.01], [0.0], times)
+    np.testing.assert_allclose(history.displacement, exact.displacement, rtol=1e-6, atol=1e-9)
+
+
 def test_callback_sees_every_step_and_store_false_keeps_two_rows() -> None:
     seen: list[tuple[int, float]] = []
     times = np.linspace(0.0, 1.0, 11)

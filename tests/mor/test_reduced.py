@@ -7,6 +7,8 @@ and modal frequencies within 1 %, road-run time-history correlation >= 0.95.
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -74,6 +76,68 @@ def test_road_run_follows_the_full_model(reduced: ReducedFETire) -> None:
     assert correlation(full["t"], full["Fz"], mor["t"], mor["Fz"]) >= 0.95
     assert np.ptp(mor["Fz"]) > 0.5 * np.ptp(full["Fz"])  # the cleat is seen
     assert abs(mor["Fz"].iloc[0] - full["Fz"].iloc[0]) < 0.01 * 3000.0
+
+
+def test_the_fast_road_run_gives_the_states_of_plain_newton(reduced: ReducedFETire) -> None:
+    # as shipped: compiled residuals and the structural tangent kept between iterations; the
+    # plain run evaluates the NumPy kernels with their tangent in every iteration
+    assert reduced.kernels == "compiled" and reduced.reuse_tangent
+    plain = ReducedFETire(reduced.full, reduced.reduction, kernels="numpy", reuse_tangent=False)
+    rig = RoadRun(
+        road=parse_road_spec("trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=0.3"),
+        speed=10.0,
+        load=3000.0,
+        distance=0.6,
+        sample_rate=1000.0,
+    )
+    fast = reduced.run(rig).timeseries
+    slow = plain.run(rig).timeseries
+    assert correlation(slow["t"], slow["Fz"], fast["t"], fast["Fz"]) >= 0.999
+    assert np.abs(fast["Fz"] - slow["Fz"]).max() < 0.01 * np.ptp(slow["Fz"]) + 1.0
+    # the same reduced force either way, to round-off
+    q = reduced.system.inflated() + 1e-4 * np.random.default_rng(3).standard_normal(
+        reduced.system.n_structure
+    )
+    compiled_force, _ = reduced.system.forces(q, tangent=False)
+    numpy_force, _ = plain.system.forces(q, tangent=False)
+    np.testing.assert_allclose(compiled_force, numpy_force, atol=1e-10 * np.abs(numpy_force).max())
+
+
+def test_the_road_run_contact_equals_the_full_contact_projected(reduced: ReducedFETire) -> None:
+    # the hot path (touching nodes only, no sparse matrices) against RoadContact.forces on the
+    # window projected with the basis, over a cleat entering the window, with friction and spin
+    system = reduced.system
+    free = system.free_rolling(3000.0, 10.0)
+    q = system._q(free)
+    road = parse_road_spec("trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=0.0")
+    contact = system.road_contact(road, free.deflection, speed=10.0, start=-0.05)
+    stiffness = contact.node_stiffness(system._compact_X)
+    rate = 1e-2 * np.random.default_rng(0).standard_normal(q.size)
+    for time in (0.0, 0.004, 0.008):
+        force, tangent, damping, normal = system.vertical_contact(
+            contact, stiffness, q, rate, free.omega, time
+        )
+        _, expected, expected_tangent, expected_damping = system.contact_forces(
+            contact, q, rate, free.omega, time
+        )
+        assert 0 < np.count_nonzero(normal) < normal.size  # some nodes off the road
+        assert expected_damping is not None and damping is not None
+        for value, reference in (
+            (force, expected), (tangent, expected_tangent), (damping, expected_damping)
+        ):  # fmt: skip
+            np.testing.assert_allclose(value, reference, atol=1e-12 * np.abs(reference).max())
+
+
+def test_the_solver_choices_travel_with_the_model(reduced: ReducedFETire) -> None:
+    plain = ReducedFETire(reduced.full, reduced.reduction, kernels="numpy", reuse_tangent=False)
+    for copy in (
+        pickle.loads(pickle.dumps(plain)),
+        plain.with_parameters(inflation_pressure=2.2e5),
+        plain.with_options(spectral_radius=0.7),
+    ):
+        assert (copy.kernels, copy.reuse_tangent) == ("numpy", False)
+    with pytest.raises(ValueError, match="kernels"):
+        ReducedFETire(reduced.full, reduced.reduction, kernels="fortran")  # type: ignore[arg-type]
 
 
 def test_save_and_load_round_trip(reduced: ReducedFETire, tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -16,7 +16,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal, TypeAlias, cast
+from typing import Any, Literal, Protocol, TypeAlias, cast
 
 import numpy as np
 import scipy.linalg
@@ -37,6 +37,7 @@ __all__ = [
     "Ordering",
     "ResidualTangent",
     "StateForce",
+    "TangentReuse",
     "TimeHistory",
     "eigenmodes",
     "gyroscopic_modes",
@@ -703,6 +704,16 @@ class GeneralizedAlpha:
         return alpha_m, alpha_f, beta, gamma
 
 
+class TangentReuse(Protocol):
+    """How :func:`integrate` steers an ``internal`` that keeps its tangent between evaluations."""
+
+    def accepted(self, iterations: int) -> None:
+        """A step converged in ``iterations`` Newton iterations (back to keeping a tangent)."""
+
+    def refresh(self) -> bool:
+        """A step failed: exact tangents until the next accepted step; True if that is new."""
+
+
 @dataclass(frozen=True)
 class TimeHistory:
     """Result of :func:`integrate`, one row per output time.
@@ -806,8 +817,13 @@ def _alpha_interval(
     max_iterations: int,
     fixed: ArrayLike | None,
     cutbacks: int,
+    tangent_reuse: TangentReuse | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]:
-    """Advance ``(u, v, a)`` over one interval by one step, or by halves when it fails."""
+    """Advance ``(u, v, a)`` over one interval by one step, or by halves when it fails.
+
+    A failed step is first retried at full length when ``tangent_reuse.refresh()`` says the
+    retry will compute exact tangents (it was keeping one), then halved.
+    """
     _, alpha_f, beta, gamma = scheme.parameters()
     start, end = interval
     u, v, a = state
@@ -818,9 +834,10 @@ def _alpha_interval(
         balance, scheme, h, start + (1.0 - alpha_f) * h, u_pred, v_pred, u_old=u, v_old=v,
         a_old=a,
     )  # fmt: skip
-    try:
+
+    def solve() -> NewtonResult:
         try:
-            result = newton(
+            return newton(
                 step_system, a, tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
                 step=end,
             )  # fmt: skip
@@ -830,24 +847,39 @@ def _alpha_interval(
             # the constant-acceleration predictor inverted an element: start from the
             # constant-velocity state u = u_n + h v_n instead
             constant_velocity = -(0.5 - beta) / beta * a
-            result = newton(
+            return newton(
                 step_system, constant_velocity, tolerance=tolerance,
                 max_iterations=max_iterations, fixed=fixed, step=end,
             )  # fmt: skip
+
+    try:
+        result = solve()
     except ConvergenceError:
-        if cutbacks <= 0:
-            raise
-        middle = 0.5 * (start + end)
-        logger.debug("integrate: step to %.6g s failed, halving it", end)
-        first = _alpha_interval(
-            balance, scheme, (start, middle), state, tolerance=tolerance,
-            max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
-        )  # fmt: skip
-        second = _alpha_interval(
-            balance, scheme, (middle, end), first[:3], tolerance=tolerance,
-            max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
-        )  # fmt: skip
-        return second[0], second[1], second[2], first[3] + second[3]
+        retried: NewtonResult | None = None
+        if tangent_reuse is not None and tangent_reuse.refresh():
+            logger.debug("integrate: step to %.6g s failed with a kept tangent, retrying", end)
+            try:
+                retried = solve()
+            except ConvergenceError:
+                if cutbacks <= 0:
+                    raise
+        if retried is None:
+            if cutbacks <= 0:
+                raise
+            middle = 0.5 * (start + end)
+            logger.debug("integrate: step to %.6g s failed, halving it", end)
+            first = _alpha_interval(
+                balance, scheme, (start, middle), state, tolerance=tolerance,
+                max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
+                tangent_reuse=tangent_reuse,
+            )  # fmt: skip
+            second = _alpha_interval(
+                balance, scheme, (middle, end), first[:3], tolerance=tolerance,
+                max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
+                tangent_reuse=tangent_reuse,
+            )  # fmt: skip
+            return second[0], second[1], second[2], first[3] + second[3]
+        result = retried
     a_new = result.solution
     return u_pred + beta * h * h * a_new, v_pred + gamma * h * a_new, a_new, result.iterations
 
@@ -874,6 +906,7 @@ def integrate(
     ]
     | None = None,
     store: bool = True,
+    tangent_reuse: TangentReuse | None = None,
 ) -> TimeHistory:
     """Integrate ``M a + (C + G) v + f_int(u) = f_ext(t)`` by the generalized-alpha method.
 
@@ -920,6 +953,11 @@ def integrate(
     store : bool, optional
         Keep the displacement, velocity and acceleration of every step (default). False keeps
         only the first and the last row (long runs with a ``callback``).
+    tangent_reuse : TangentReuse, optional
+        For an ``internal`` that keeps its tangent between evaluations (modified Newton): told
+        the Newton iterations of every accepted step (``accepted``); when a step fails it is
+        asked to compute exact tangents until the step is accepted (``refresh``), and the step
+        is retried at full length before any halving.
 
     Returns
     -------
@@ -973,8 +1011,10 @@ def integrate(
             u, v, a, count = _alpha_interval(
                 balance, scheme, (float(t[index - 1]), float(t[index])), (u, v, a),
                 tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
-                cutbacks=max_cutbacks,
+                cutbacks=max_cutbacks, tangent_reuse=tangent_reuse,
             )  # fmt: skip
+            if tangent_reuse is not None:
+                tangent_reuse.accepted(count)
             row = index if store else 1
             displacement[row], velocity[row], acceleration[row] = u, v, a
             iterations[index] = count

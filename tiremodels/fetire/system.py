@@ -35,7 +35,13 @@ from tiremodels.fe.assembly import Assembler, ElementGroup
 from tiremodels.fe.contact import ContactState, RoadContact, tributary_lengths
 from tiremodels.fe.materials import NeoHookean, SaintVenantKirchhoff
 from tiremodels.fe.mesh import Mesh
-from tiremodels.fe.solvers import ConvergenceError, GeneralizedAlpha, integrate, load_stepping
+from tiremodels.fe.solvers import (
+    ConvergenceError,
+    GeneralizedAlpha,
+    TangentReuse,
+    integrate,
+    load_stepping,
+)
 from tiremodels.fetire.mesh import BOTTOM, MESH_DENSITIES, MeshDensity, TireMesh, build_tire_mesh
 from tiremodels.fetire.parameters import CrossSection, air_density, cross_section
 from tiremodels.properties import TireProperties
@@ -320,12 +326,14 @@ class RunSchedule(NamedTuple):
         sample: Callable[[float, FloatArray, FloatArray, FloatArray], tuple[float, ...]],
         options: FETireOptions,
         fixed: IntArray | None = None,
+        tangent_reuse: TangentReuse | None = None,
     ) -> tuple[FloatArray, IntArray]:
         """Integrate a road run from rest at ``start`` and sample it at the output times.
 
         ``sample(time, z, rate, acceleration)`` returns the outputs of one sample
         ``(Fx, Fz, My, normal force)``; the result is those outputs, shape (n_samples, 4), and
-        the Newton iterations of every sample. The full and the reduced model share it.
+        the Newton iterations of every sample. The full and the reduced model share it;
+        ``tangent_reuse`` is :func:`~tiremodels.fe.solvers.integrate`'s.
         """
         values = np.zeros((self.samples.size, 4))
 
@@ -352,6 +360,7 @@ class RunSchedule(NamedTuple):
             max_cutbacks=5,
             callback=record,
             store=False,
+            tangent_reuse=tangent_reuse,
         )
         return values, np.asarray(history.iterations[self.samples], dtype=np.int64)
 

@@ -17,13 +17,14 @@ import pickle
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar, Self
+from typing import Any, ClassVar, Literal, Self
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
+from tiremodels._validation import require_choice
 from tiremodels.data import tire_file
 from tiremodels.fe.solvers import gyroscopic_modes
 from tiremodels.fetire.model import FETire, cavity_label
@@ -70,6 +71,16 @@ class ReducedFETire(FETire):
         reduction was trained with (a DOE): the operators are projected anew.
     reduction : Reduction
         Basis, offset and sampled elements (:func:`~tiremodels.mor.reductor.train_reduction`).
+    kernels : {"compiled", "numpy"}, optional
+        How a road run's Newton iterations evaluate the sampled elements' residual: in one
+        call of C code compiled from CasADi expressions of the kernels
+        (:mod:`tiremodels.fe.compiled`, CasADi's virtual machine without a C compiler), or with
+        the NumPy kernels of the full model. Tangents always come from the NumPy kernels.
+    reuse_tangent : bool, optional
+        In a road run, keep the hyper-reduced structural tangent (``sum xi_e V_e^T K_e V_e``,
+        the costly part) between Newton iterations and steps, and compute it anew only when a
+        step fails (modified Newton); the contact, damping and ALE terms are exact in every
+        iteration. The converged states are those of full Newton to its tolerance.
 
     Examples
     --------
@@ -87,7 +98,15 @@ class ReducedFETire(FETire):
     full: FETire
     reduction: Reduction
 
-    def __init__(self, full: FETire, reduction: Reduction) -> None:
+    def __init__(
+        self,
+        full: FETire,
+        reduction: Reduction,
+        *,
+        kernels: Literal["compiled", "numpy"] = "compiled",
+        reuse_tangent: bool = True,
+    ) -> None:
+        require_choice("kernels", kernels, ("compiled", "numpy"))
         if isinstance(full, ReducedFETire):
             full = full.full
         trained = reduction.info.get("options")
@@ -100,6 +119,8 @@ class ReducedFETire(FETire):
                     )
         self.full = full
         self.reduction = reduction
+        self.kernels = kernels
+        self.reuse_tangent = bool(reuse_tangent)
         self.properties = full.properties
         self.options = full.options
         self._values = full._values
@@ -107,7 +128,15 @@ class ReducedFETire(FETire):
         self._reduced: ReducedSystem | None = None
 
     def __reduce__(self) -> tuple[object, tuple[object, ...]]:
-        return (ReducedFETire, (self.full, self.reduction))
+        return (
+            functools.partial(
+                ReducedFETire, kernels=self.kernels, reuse_tangent=self.reuse_tangent
+            ),
+            (self.full, self.reduction),
+        )
+
+    def _same_solver(self) -> dict[str, Any]:
+        return {"kernels": self.kernels, "reuse_tangent": self.reuse_tangent}
 
     # ------------------------------------------------------------------ construction
 
@@ -183,7 +212,9 @@ class ReducedFETire(FETire):
 
     def with_parameters(self, **values: float) -> Self:
         """A new reduced model with some physical parameters changed (same reduction)."""
-        return type(self)(self.full.with_parameters(**values), self.reduction)
+        return type(self)(
+            self.full.with_parameters(**values), self.reduction, **self._same_solver()
+        )
 
     def with_options(self, **options: Any) -> Self:
         """A new reduced model with other solver options (not mesh, rim or cavity)."""
@@ -193,7 +224,7 @@ class ReducedFETire(FETire):
                 f"options {fixed} change the mesh the reduction was trained on; train a new "
                 "reduction for them"
             )
-        return type(self)(self.full.with_options(**options), self.reduction)
+        return type(self)(self.full.with_options(**options), self.reduction, **self._same_solver())
 
     def describe(self) -> str:
         """One line: the full model and the reduced sizes."""
@@ -214,7 +245,12 @@ class ReducedFETire(FETire):
     def system(self) -> ReducedSystem:  # type: ignore[override]
         """The reduced system (built on first use)."""
         if self._reduced is None:
-            self._reduced = ReducedSystem(self.full.system, self.reduction)
+            self._reduced = ReducedSystem(
+                self.full.system,
+                self.reduction,
+                compiled=self.kernels == "compiled",
+                reuse_tangent=self.reuse_tangent,
+            )
         return self._reduced
 
     # ------------------------------------------------------------------ modal hooks

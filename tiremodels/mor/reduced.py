@@ -39,6 +39,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from tiremodels.fe.assembly import Assembler
+from tiremodels.fe.compiled import CompiledResiduals, compilable
 from tiremodels.fe.contact import ContactState, RoadContact
 from tiremodels.fe.solvers import load_stepping
 from tiremodels.fetire.system import (
@@ -215,6 +216,11 @@ class ProjectedForces:
         evaluated on all its elements.
     reference : ndarray, shape (n_dofs,)
         ``u_ref`` [m].
+    compiled : bool, optional
+        Evaluate the residual without tangent (the Newton iterations that reuse a tangent) with
+        the compiled kernels of :mod:`tiremodels.fe.compiled` for the groups they cover
+        (default); False keeps the NumPy kernels throughout. Both give the same residual to
+        round-off; the tangent always comes from the NumPy kernels.
     """
 
     def __init__(
@@ -223,12 +229,18 @@ class ProjectedForces:
         basis: FloatArray,
         sampled: Mapping[str, tuple[IntArray, FloatArray]],
         reference: FloatArray,
+        *,
+        compiled: bool = True,
     ) -> None:
         self.assembler = assembler
+        self.compiled = compiled
+        self._fast: _CompiledPart | None = None
+        self._pattern: _TangentPattern | None = None
         self.size = k = int(basis.shape[1])
         self.basis = basis
         self.reference = reference
         self.linear = np.zeros((k, k))
+        self.sampled_weights: dict[str, FloatArray] = {}
         parts = []
         for name, group in assembler.groups.items():
             dofs = assembler.mesh.element_dofs(group.block)
@@ -251,6 +263,7 @@ class ProjectedForces:
             local = basis[dofs[elements]]
             weighted = (weights[:, None, None] * local).reshape(-1, k)
             parts.append(_Part(name, elements, local, weighted))
+            self.sampled_weights[name] = weights
         self.parts = tuple(parts)
         self.correction = self._constant(assembler)
 
@@ -274,10 +287,28 @@ class ProjectedForces:
         With another ``assembler`` (e.g. a scaled inflation pressure) the constant
         ``V^T r(u_ref)`` is computed anew for it.
         """
+        if not tangent and assembler is None and self.compiled:
+            return self._compiled_residual(q) + self.correction + self.linear @ q, self.linear
         u = self.reference + self.basis @ q
         residual, stiffness = self._sampled(u, tangent=tangent, assembler=assembler)
         constant = self.correction if assembler is None else self._constant(assembler)
         return residual + constant + self.linear @ q, stiffness + self.linear
+
+    def _compiled_residual(self, q: FloatArray) -> FloatArray:
+        """``sum_e xi_e V_e^T r_e(u_ref + V q)``: compiled groups in one call, the rest in NumPy."""
+        if self._fast is None:
+            self._fast = _CompiledPart.build(self)
+        fast = self._fast
+        u_rows = (fast.reference + fast.basis @ q)[fast.unique_of_row]
+        weighted_rows = fast.weights * fast.kernels(u_rows)
+        gathered = np.bincount(fast.unique_of_row, weighted_rows, fast.reference.size)
+        residual: FloatArray = fast.basis.T @ gathered
+        if fast.others:
+            u = self.reference + self.basis @ q
+            for part in fast.others:
+                arrays = self.assembler.element_arrays(part.name, u, part.elements, tangent=False)
+                residual = residual + part.weighted.T @ arrays.residual.ravel()
+        return residual
 
     def _sampled(
         self, u: FloatArray, *, tangent: bool, assembler: Assembler | None
@@ -285,15 +316,145 @@ class ProjectedForces:
         groups = self.assembler if assembler is None else assembler
         k = self.size
         residual = np.zeros(k)
-        stiffness = np.zeros((k, k))
+        blocks = []
         for part in self.parts:
             arrays = groups.element_arrays(part.name, u, part.elements, tangent=tangent)
             residual += part.weighted.T @ arrays.residual.ravel()
             if tangent:
                 assert arrays.tangent is not None
-                product = np.matmul(arrays.tangent, part.basis)  # (ne, n_dof_e, k)
-                stiffness += part.weighted.T @ product.reshape(-1, k)
-        return residual, stiffness
+                blocks.append(self.sampled_weights[part.name][:, None, None] * arrays.tangent)
+        if not tangent:
+            return residual, np.zeros((k, k))
+        return residual, self._projected_tangent(blocks)
+
+    def _projected_tangent(self, blocks: list[FloatArray]) -> FloatArray:
+        """``V_u^T K_w V_u``: the weighted element tangents assembled on the dofs they use.
+
+        Assembling first (a sparse matrix on the used dofs, then two products) costs about
+        ``2 k nnz + 2 k^2 n_used`` flops against ``2 k^2 n_dof,e`` per element element by
+        element: several times less where neighbouring sampled elements share their nodes.
+        """
+        pattern = self._tangent_pattern()
+        data = np.bincount(pattern.entry, np.concatenate([b.ravel() for b in blocks]), pattern.nnz)
+        matrix = sp.csr_matrix((data, pattern.indices, pattern.indptr), shape=pattern.shape)
+        stiffness: FloatArray = pattern.basis.T @ np.asarray(matrix @ pattern.basis)
+        return stiffness
+
+    def _tangent_pattern(self) -> _TangentPattern:
+        if self._pattern is None:
+            dofs = [
+                self.assembler.mesh.element_dofs(self.assembler.groups[part.name].block)[
+                    part.elements
+                ]
+                for part in self.parts
+            ]
+            used, local = np.unique(np.concatenate([d.ravel() for d in dofs]), return_inverse=True)
+            n = used.size
+            keys, start = [], 0
+            for d in dofs:
+                block = local[start : start + d.size].reshape(d.shape)
+                start += d.size
+                rows = np.repeat(block, d.shape[1], axis=1)
+                cols = np.tile(block, (1, d.shape[1]))
+                keys.append((rows * n + cols).ravel())
+            unique, entry = np.unique(np.concatenate(keys), return_inverse=True)
+            rows = unique // n
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))])
+            self._pattern = _TangentPattern(
+                entry.astype(np.int64),
+                (unique % n).astype(np.int32),
+                indptr.astype(np.int32),
+                (n, n),
+                int(unique.size),
+                np.ascontiguousarray(self.basis[used]),
+            )
+        return self._pattern
+
+
+class _TangentPattern(NamedTuple):
+    """Where every weighted element-tangent entry lands in the CSR matrix on the used dofs."""
+
+    entry: IntArray  # (sum ne n_dof_e^2,): position in the CSR data of every entry
+    indices: NDArray[np.int32]
+    indptr: NDArray[np.int32]
+    shape: tuple[int, int]
+    nnz: int
+    basis: FloatArray  # (n_used, k): V on the used dofs
+
+
+@dataclass(frozen=True, eq=False)
+class _CompiledPart:
+    """The sampled elements of the compiled groups, with ``V``, ``u_ref`` and ``xi`` per row."""
+
+    kernels: CompiledResiduals
+    basis: FloatArray  # (n_used, k): V at the dofs the sampled elements use
+    reference: FloatArray  # (n_used,): u_ref there
+    unique_of_row: IntArray  # (n_rows,): used-dof index of every stacked element dof
+    weights: FloatArray  # (n_rows,): xi_e of every stacked element dof
+    others: tuple[_Part, ...]  # parts without a compiled kernel (NumPy)
+
+    @classmethod
+    def build(cls, forces: ProjectedForces) -> _CompiledPart:
+        groups = forces.assembler.groups
+        fast = [part for part in forces.parts if compilable(groups[part.name])]
+        others = tuple(part for part in forces.parts if not compilable(groups[part.name]))
+        kernels = CompiledResiduals(forces.assembler, {part.name: part.elements for part in fast})
+        logger.debug(
+            "reduced force: %d sampled elements through the %s kernels, %d groups in NumPy",
+            sum(part.elements.size for part in fast), kernels.backend, len(others),
+        )  # fmt: skip
+        weights = [
+            np.repeat(forces.sampled_weights[part.name], part.basis.shape[1]) for part in fast
+        ]
+        used, unique_of_row = np.unique(kernels.dofs, return_inverse=True)
+        return cls(
+            kernels,
+            np.ascontiguousarray(forces.basis[used]),
+            forces.reference[used],
+            unique_of_row.astype(np.int64),
+            np.concatenate(weights) if weights else np.zeros(0),
+            others,
+        )
+
+
+class _ReusedTangent:
+    """The reduced structural force with its tangent kept between evaluations (modified Newton).
+
+    The first evaluation of a road run computes the hyper-reduced tangent at the free-rolling
+    state; the others compute the residual only (the compiled kernels) and return the kept
+    tangent. The step matrix of a road run is dominated by the mass and by the contact and ALE
+    terms, which stay exact, so a kept structural tangent costs a few iterations more and saves
+    the element tangents and their projection in each. A step that fails is retried with exact
+    tangents in every iteration until it is accepted (the
+    :class:`~tiremodels.fe.solvers.TangentReuse` protocol of the integrator), so that cutbacks,
+    which would change the time discretisation, happen only where full Newton needs them too.
+    Computing the kept tangent anew after slow steps was tried and made the runs slower (the
+    free-rolling tangent is a better average than one of an instant over a rough road).
+    """
+
+    def __init__(self, forces: ProjectedForces) -> None:
+        self.forces = forces
+        self.tangent: FloatArray | None = None
+        self.evaluations = 0
+        self.exact = False  # after a failed step: exact tangents until a step is accepted
+
+    def accepted(self, iterations: int) -> None:
+        """A step converged: back to the kept tangent."""
+        self.exact = False
+
+    def __call__(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        if self.exact or self.tangent is None:
+            residual, self.tangent = self.forces(q)
+            self.evaluations += 1
+            return residual, self.tangent
+        residual, _ = self.forces(q, tangent=False)
+        return residual, self.tangent
+
+    def refresh(self) -> bool:
+        """A step failed: exact tangents until the next accepted step (True if not already)."""
+        retry = not self.exact
+        self.exact = True
+        return retry
 
 
 class _ReducedAle:
@@ -338,9 +499,21 @@ class ReducedSystem(SteadyStates):
         training ones: the basis and the sampled elements are kept, the operators re-projected).
     reduction : Reduction
         Basis, offset and sampled elements.
+    compiled : bool, optional
+        Residuals without tangent through the compiled kernels (:class:`ProjectedForces`).
+    reuse_tangent : bool, optional
+        Road runs keep the hyper-reduced structural tangent between Newton iterations and
+        steps, and compute it anew when a step fails (:class:`_ReusedTangent`).
     """
 
-    def __init__(self, full: TireSystem, reduction: Reduction) -> None:
+    def __init__(
+        self,
+        full: TireSystem,
+        reduction: Reduction,
+        *,
+        compiled: bool = True,
+        reuse_tangent: bool = True,
+    ) -> None:
         if reduction.structure_basis.shape[0] != full.n_structure:
             raise ValueError(
                 f"the reduction has {reduction.structure_basis.shape[0]} structural dofs, the "
@@ -366,7 +539,10 @@ class ReducedSystem(SteadyStates):
         self.fixed: IntArray = np.zeros(0, dtype=np.int64)
         self._mass_basis = full.mass @ V
         self.mass: FloatArray = V.T @ self._mass_basis
-        self.forces = ProjectedForces(full.assembler, V, reduction.sampled, reduction.offset)
+        self.forces = ProjectedForces(
+            full.assembler, V, reduction.sampled, reduction.offset, compiled=compiled
+        )
+        self.reuse_tangent = reuse_tangent
         self.ale = _ReducedAle(full, V, self.offset)
         self._build_contact_window()
         self._free: dict[tuple[float, float], LoadedState] = {}
@@ -489,19 +665,20 @@ class ReducedSystem(SteadyStates):
                 + omega * (self._window_convective @ q + self._convective_offset)
             )
         terms = contact.vertical_terms(current, time, stiffness, velocity)
-        force = Vx.T @ terms.r_x + Vz.T @ terms.r_z
-        cross = terms.k_xz[:, None] * Vz
-        tangent = Vx.T @ (terms.k_xx[:, None] * Vx + cross) + Vz.T @ (
-            terms.k_zx[:, None] * Vx + terms.k_zz[:, None] * Vz
+        # nodes off the road carry no force and no tangent: project the touching ones only
+        on = np.flatnonzero((terms.normal != 0.0) | (terms.k_zz != 0.0))
+        Vx, Vz = Vx[on], Vz[on]
+        force = Vx.T @ terms.r_x[on] + Vz.T @ terms.r_z[on]
+        cross = terms.k_xz[on, None] * Vz
+        tangent = Vx.T @ (terms.k_xx[on, None] * Vx + cross) + Vz.T @ (
+            terms.k_zx[on, None] * Vx + terms.k_zz[on, None] * Vz
         )
         velocity_tangent: FloatArray | None = None
         if terms.slip_damping is not None:
-            damped = terms.slip_damping[:, None] * Vx
+            damped = terms.slip_damping[on, None] * Vx
             velocity_tangent = Vx.T @ damped
             if omega != 0.0:  # convective slip rate Omega dR/dv D
-                tangent = tangent + omega * (
-                    (terms.slip_damping[:, None] * Vx).T @ self._window_convective
-                )
+                tangent = tangent + omega * (damped.T @ self._window_convective[on])
         return force, tangent, velocity_tangent, terms.normal
 
     # ------------------------------------------------------------------ inflation, damping
@@ -758,9 +935,13 @@ class ReducedSystem(SteadyStates):
             fixed = self.full.fixed
             linear = (u_lin, rim.residual[fixed], sp.csr_matrix(rim.tangent[fixed]))
 
+        reused = _ReusedTangent(self.forces) if self.reuse_tangent and not linearised else None
+
         def structure(q: FloatArray) -> tuple[FloatArray, FloatArray]:
             if linearised:
                 return r_lin + K_lin @ (q - q_free), K_lin
+            if reused is not None:
+                return reused(q)
             return self.forces(q)
 
         cavity: _ReducedCavity | None = None
@@ -853,7 +1034,10 @@ class ReducedSystem(SteadyStates):
             np.concatenate([q_free, np.zeros(k_a)]),
             sample,
             self.options,
+            tangent_reuse=reused,
         )
+        if reused is not None:
+            logger.debug("reduced road run: %d structural tangents", reused.evaluations)
         return schedule.output(start, speed, values, iterations, free)
 
     # ------------------------------------------------------------------ modes
