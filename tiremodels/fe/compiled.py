@@ -168,7 +168,7 @@ def _pressure_function() -> ca.Function:
 
 
 def _membrane_function() -> ca.Function:
-    """One sidewall strip: ``u (4)``, ``[X (4), p, l, depth, a]``; residual, chord ratio, ``d``."""
+    """One sidewall strip: ``u (4)``, ``[X (4), p, l, depth, a]``; residual and its margins."""
     u = ca.SX.sym("u", 4)
     p = ca.SX.sym("p", 8)
     vx = p[2] + u[2] - p[0] - u[0]
@@ -188,7 +188,8 @@ def _membrane_function() -> ca.Function:
     force = pressure * width * rho * ca.cos(phi)
     scale = force / c  # along = N d / c * t = N / c * (x2 - x1)
     along = ca.vertcat(scale * vx, scale * vz)
-    return ca.Function("membrane", [u, p], [ca.vertcat(-along, along), ca.vertcat(ratio, d)])
+    margins = ca.vertcat(TAUT_CHORD_RATIO - ratio, d)  # both > 0 in the kernel's domain
+    return ca.Function("membrane", [u, p], [ca.vertcat(-along, along), margins])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -433,8 +434,9 @@ class CompiledResiduals:
         """
         np.copyto(self._u, u_rows)
         self._evaluate()
-        for part in self._slices:
-            self._check(part, self._checks[part.checks])
+        if not np.all(self._checks > 0.0):  # every check is a margin, > 0 inside the domain
+            for part in self._slices:
+                self._check(part, self._checks[part.checks])
         return self._residual.copy()
 
     @staticmethod
@@ -447,7 +449,7 @@ class CompiledResiduals:
                     f"{part.name!r}, sampled element {bad})"
                 )
         elif part.kind == "membrane":
-            ratio, d = values[0::2], values[1::2]
+            ratio, d = TAUT_CHORD_RATIO - values[0::2], values[1::2]
             if not (np.all(ratio < TAUT_CHORD_RATIO) and np.all(d > 0.0)):
                 bad = int(np.argmax(np.where(np.isnan(ratio), np.inf, ratio)))
                 raise InadmissibleStateError(

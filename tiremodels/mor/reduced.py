@@ -668,17 +668,24 @@ class ReducedSystem(SteadyStates):
         # nodes off the road carry no force and no tangent: project the touching ones only
         on = np.flatnonzero((terms.normal != 0.0) | (terms.k_zz != 0.0))
         Vx, Vz = Vx[on], Vz[on]
-        force = Vx.T @ terms.r_x[on] + Vz.T @ terms.r_z[on]
-        cross = terms.k_xz[on, None] * Vz
-        tangent = Vx.T @ (terms.k_xx[on, None] * Vx + cross) + Vz.T @ (
-            terms.k_zx[on, None] * Vx + terms.k_zz[on, None] * Vz
+        stacked = np.concatenate([Vx, Vz])  # (2 n_on, k): the x rows, then the z rows
+        force = stacked.T @ np.concatenate([terms.r_x[on], terms.r_z[on]])
+        # sum_i V_i^T k_i V_i as one product: [Vx; Vz]^T [k_xx Vx + k_xz Vz; k_zx Vx + k_zz Vz]
+        blocks = np.concatenate(
+            [
+                terms.k_xx[on, None] * Vx + terms.k_xz[on, None] * Vz,
+                terms.k_zx[on, None] * Vx + terms.k_zz[on, None] * Vz,
+            ]
         )
         velocity_tangent: FloatArray | None = None
         if terms.slip_damping is not None:
             damped = terms.slip_damping[on, None] * Vx
             velocity_tangent = Vx.T @ damped
             if omega != 0.0:  # convective slip rate Omega dR/dv D
-                tangent = tangent + omega * (damped.T @ self._window_convective[on])
+                blocks[: on.size] += omega * (
+                    terms.slip_damping[on, None] * self._window_convective[on]
+                )
+        tangent = stacked.T @ blocks
         return force, tangent, velocity_tangent, terms.normal
 
     # ------------------------------------------------------------------ inflation, damping
@@ -756,13 +763,21 @@ class ReducedSystem(SteadyStates):
     ) -> Callable[[FloatArray], tuple[FloatArray, FloatArray]]:
         _, softening, load = self.ale.matrices(omega)
         zero = np.zeros(self.n_structure)
+        vertical = contact is not None and contact.gap == "vertical"
+        stiffness = None if contact is None else contact.node_stiffness(self._compact_X)
 
         def system(q: FloatArray) -> tuple[FloatArray, FloatArray]:
             residual, tangent = self.forces(q)
             residual = residual - softening @ q - load
             tangent = tangent - softening
             if contact is not None:
-                _, force, contact_tangent, _ = self.contact_forces(contact, q, zero, omega, 0.0)
+                if vertical:  # the road run's path: the touching nodes, no sparse matrices
+                    assert stiffness is not None
+                    force, contact_tangent, _, _ = self.vertical_contact(
+                        contact, stiffness, q, zero, omega, 0.0
+                    )
+                else:
+                    _, force, contact_tangent, _ = self.contact_forces(contact, q, zero, omega, 0.0)
                 residual = residual + force
                 tangent = tangent + contact_tangent
             return residual, tangent
