@@ -272,11 +272,16 @@ _BUILD_DIRECTORY: Path | None = None
 _COMPILED: dict[str, ca.Function] = {}
 
 
+def _remove(directory: Path, owner: int) -> None:
+    if os.getpid() == owner:  # not from a forked worker that inherited the exit handler
+        shutil.rmtree(directory, ignore_errors=True)
+
+
 def _build_directory() -> Path:
     global _BUILD_DIRECTORY
-    if _BUILD_DIRECTORY is None:
+    if _BUILD_DIRECTORY is None or not _BUILD_DIRECTORY.is_dir():
         _BUILD_DIRECTORY = Path(tempfile.mkdtemp(prefix="tiremodels-kernels-"))
-        atexit.register(shutil.rmtree, _BUILD_DIRECTORY, True)
+        atexit.register(_remove, _BUILD_DIRECTORY, os.getpid())
     return _BUILD_DIRECTORY
 
 
@@ -292,8 +297,9 @@ def _compiler() -> str | None:
 def _compile(function: ca.Function) -> ca.Function | None:
     """``function`` as C compiled into a shared library (None when that is not possible).
 
-    The library is named after ``function`` (a hash of the selection's structure), kept in a
-    temporary folder removed at exit and reused by later selections of the same structure.
+    The library is named after ``function`` (a hash of the selection's structure) and the
+    process, kept in a temporary folder removed at exit, and reused by later selections of the
+    same structure in the process (a DOE's runs, whose parameters are inputs).
     """
     name = function.name()
     if name in _COMPILED:
@@ -302,18 +308,21 @@ def _compile(function: ca.Function) -> ca.Function | None:
     if compiler is None:
         return None
     directory = _build_directory()
-    source = directory / f"{name}.c"
-    library = directory / f"{name}.so"
+    stem = f"{name}_{os.getpid()}"  # forked workers share the folder: files of their own
+    source = directory / f"{stem}.c"
+    library = directory / f"{stem}.so"
     try:
-        generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        generator = ca.CodeGenerator(f"{stem}.c", {"with_header": False})
         generator.add(function)
         generator.generate(str(directory) + os.sep)
+        partial = directory / f".{stem}.partial.so"
         subprocess.run(
-            [compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(library), "-lm"],
+            [compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"],
             check=True,
             capture_output=True,
             timeout=300,
         )
+        os.replace(partial, library)
         compiled = ca.external(name, str(library))
     except (subprocess.SubprocessError, OSError, RuntimeError) as error:
         logger.info("compiled kernels unavailable (%s): CasADi's virtual machine is used", error)
