@@ -78,9 +78,10 @@ class ReducedFETire(FETire):
         the NumPy kernels of the full model. Tangents always come from the NumPy kernels.
     reuse_tangent : bool, optional
         In a road run, keep the hyper-reduced structural tangent (``sum xi_e V_e^T K_e V_e``,
-        the costly part) between Newton iterations and steps, and compute it anew only when a
-        step fails (modified Newton); the contact, damping and ALE terms are exact in every
-        iteration. The converged states are those of full Newton to its tolerance.
+        the costly part) between Newton iterations and steps (modified Newton), and retry a
+        step that fails with exact tangents before it is halved; the contact, damping and ALE
+        terms are exact in every iteration. The converged states are those of full Newton to
+        its tolerance.
 
     Examples
     --------

@@ -427,9 +427,10 @@ class _ReusedTangent:
     the element tangents and their projection in each. A step that fails is retried with exact
     tangents in every iteration until it is accepted (the
     :class:`~tiremodels.fe.solvers.TangentReuse` protocol of the integrator), so that cutbacks,
-    which would change the time discretisation, happen only where full Newton needs them too.
-    Computing the kept tangent anew after slow steps was tried and made the runs slower (the
-    free-rolling tangent is a better average than one of an instant over a rough road).
+    which would change the time discretisation, happen only where full Newton needs them too;
+    the last exact tangent of the retry is kept from then on (keeping the free-rolling one
+    instead measured the same). Computing the kept tangent anew after slow steps was tried and
+    made the runs slower (decision 0018).
     """
 
     def __init__(self, forces: ProjectedForces) -> None:
@@ -503,7 +504,7 @@ class ReducedSystem(SteadyStates):
         Residuals without tangent through the compiled kernels (:class:`ProjectedForces`).
     reuse_tangent : bool, optional
         Road runs keep the hyper-reduced structural tangent between Newton iterations and
-        steps, and compute it anew when a step fails (:class:`_ReusedTangent`).
+        steps, and retry a failed step with exact tangents (:class:`_ReusedTangent`).
     """
 
     def __init__(
