@@ -110,6 +110,16 @@ def test_states_outside_the_domain_raise_like_the_numpy_kernels() -> None:
         assembler.element_arrays("body", u, tangent=False)
     with pytest.raises(InadmissibleStateError, match="group 'body'"):
         solid(u[solid.dofs])
+    # the plain displacement element raises the same error as the F-bar one, in both paths
+    full = Assembler(mesh, _groups(RUBBER, "full"))
+    plain = CompiledResiduals(full, {"body": np.arange(6)})
+    with pytest.raises(InadmissibleStateError, match="det F"):
+        full.element_arrays("body", u, tangent=False)
+    with pytest.raises(InadmissibleStateError, match="group 'body'"):
+        plain(u[plain.dofs])
+    # a non-finite state is not called inadmissible: its residual is non-finite, as in NumPy
+    nan_state = np.full(mesh.n_dofs, np.nan)
+    assert np.isnan(solid(nan_state[solid.dofs])).all()
     wall = CompiledResiduals(assembler, {"wall": np.arange(7)})
     stretched = np.zeros(mesh.n_dofs)
     stretched[1::2][7:] = 0.01  # the top row lifted by 1 cm: every chord near 2 cm > arc length

@@ -62,14 +62,12 @@ COMPILE_VARIABLE = "TIREMODELS_COMPILE"
 
 
 def _material_key(group: ElementGroup) -> str | None:
-    material = group.material
-    if isinstance(material, NeoHookean):
-        return "neo_hookean"
-    if isinstance(material, MooneyRivlin):
-        return "mooney_rivlin"
-    if isinstance(material, SaintVenantKirchhoff):
-        return "saint_venant_kirchhoff"
-    return None
+    # exact types: a subclass may change the law, and would silently get the base energy
+    return {
+        NeoHookean: "neo_hookean",
+        MooneyRivlin: "mooney_rivlin",
+        SaintVenantKirchhoff: "saint_venant_kirchhoff",
+    }.get(type(group.material))
 
 
 def compilable(group: ElementGroup) -> bool:
@@ -270,6 +268,7 @@ def _element_function(group: ElementGroup) -> ca.Function:
 
 _BUILD_DIRECTORY: Path | None = None
 _COMPILED: dict[str, ca.Function] = {}
+_FAILED: set[str] = set()  # structures whose compilation failed in this process: not retried
 
 
 def _remove(directory: Path, owner: int) -> None:
@@ -305,7 +304,7 @@ def _compile(function: ca.Function) -> ca.Function | None:
     if name in _COMPILED:
         return _COMPILED[name]
     compiler = _compiler()
-    if compiler is None:
+    if compiler is None or name in _FAILED:
         return None
     directory = _build_directory()
     stem = f"{name}_{os.getpid()}"  # forked workers share the folder: files of their own
@@ -326,6 +325,7 @@ def _compile(function: ca.Function) -> ca.Function | None:
         compiled = ca.external(name, str(library))
     except (subprocess.SubprocessError, OSError, RuntimeError) as error:
         logger.info("compiled kernels unavailable (%s): CasADi's virtual machine is used", error)
+        _FAILED.add(name)
         return None
     _COMPILED[name] = compiled
     return compiled
@@ -443,7 +443,9 @@ class CompiledResiduals:
         """
         np.copyto(self._u, u_rows)
         self._evaluate()
-        if not np.all(self._checks > 0.0):  # every check is a margin, > 0 inside the domain
+        # every check is a margin, > 0 inside the domain; NaN (a non-finite state) passes, as
+        # in the NumPy kernels: the residual is then non-finite and Newton backtracks on that
+        if np.any(self._checks <= 0.0):
             for part in self._slices:
                 self._check(part, self._checks[part.checks])
         return self._residual.copy()
@@ -451,16 +453,16 @@ class CompiledResiduals:
     @staticmethod
     def _check(part: _Slice, values: FloatArray) -> None:
         if part.kind == "solid":
-            if not np.all(values > 0.0):
-                bad = int(np.argmin(np.where(np.isnan(values), -np.inf, values)))
+            if np.any(values <= 0.0):
+                bad = int(np.argmin(np.where(np.isnan(values), np.inf, values)))
                 raise InadmissibleStateError(
                     f"det F must be > 0 at every Gauss point and element centre (group "
                     f"{part.name!r}, sampled element {bad})"
                 )
         elif part.kind == "membrane":
             ratio, d = TAUT_CHORD_RATIO - values[0::2], values[1::2]
-            if not (np.all(ratio < TAUT_CHORD_RATIO) and np.all(d > 0.0)):
-                bad = int(np.argmax(np.where(np.isnan(ratio), np.inf, ratio)))
+            if np.any(ratio >= TAUT_CHORD_RATIO) or np.any(d <= 0.0):
+                bad = int(np.argmax(np.where(np.isnan(ratio), -np.inf, ratio)))
                 raise InadmissibleStateError(
                     f"inflated membrane element (group {part.name!r}, sampled element {bad}): "
                     f"the chord is {ratio[bad]:.4f} of its arc length (must stay below "

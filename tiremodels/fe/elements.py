@@ -322,6 +322,9 @@ def quad4_internal(
         D_flat *= alpha[..., None, None]
         F_eval = alpha[..., None, None] * F
     else:
+        J = F[..., 0, 0] * F[..., 1, 1] - F[..., 0, 1] * F[..., 1, 0]
+        if np.any(J <= 0.0):
+            raise InadmissibleStateError("det F must be > 0 at every Gauss point")
         D_flat = D.reshape(ne, n_g, 4, 8)
         F_eval = F
     response = material.evaluate(F_eval.reshape(-1, 2, 2))

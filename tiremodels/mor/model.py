@@ -81,7 +81,8 @@ class ReducedFETire(FETire):
         the costly part) between Newton iterations and steps (modified Newton), and retry a
         step that fails with exact tangents before it is halved; the contact, damping and ALE
         terms are exact in every iteration. The converged states are those of full Newton to
-        its tolerance.
+        its tolerance. Both are choices of this object, kept by pickling, ``with_parameters``
+        and ``with_options`` but not stored by :meth:`save` (a loaded model has the defaults).
 
     Examples
     --------
