@@ -335,9 +335,7 @@ def _compile(function: ca.Function) -> ca.Function | None:
 class _Slice:
     name: str
     kind: str
-    rows: slice
-    checks: slice
-    count: int
+    checks: slice  # this group's entries of the check vector
 
 
 class CompiledResiduals:
@@ -385,9 +383,8 @@ class CompiledResiduals:
             parameters.append(params.T.ravel())  # element after element
             dofs.append(assembler._dofs[name][selected].ravel())
             blocks.append((n_dof, selected.size, params.shape[0], element))
-            rows = slice(row, row + n_dof * selected.size)
             checks = slice(check, check + n_check * selected.size)
-            slices.append(_Slice(name, group.kind, rows, checks, selected.size))
+            slices.append(_Slice(name, group.kind, checks))
             signature.append(f"{element.name()}x{selected.size}")
             row += n_dof * selected.size
             check += n_check * selected.size
