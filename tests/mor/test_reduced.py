@@ -63,14 +63,21 @@ def test_a_parameter_change_keeps_the_basis_and_stays_close(reduced: ReducedFETi
     np.testing.assert_allclose(mor["radial_stiffness"], full["radial_stiffness"], rtol=0.02)
 
 
-def test_road_run_follows_the_full_model(reduced: ReducedFETire) -> None:
-    rig = RoadRun(
-        road=parse_road_spec("trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=0.5"),
+def _cleat_run(start: float, distance: float) -> RoadRun:
+    """The contract's 1 cm cleat at 10 m/s and 3000 N, placed ``start`` m down the road."""
+    return RoadRun(
+        road=parse_road_spec(
+            f"trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start={start:g}"
+        ),
         speed=10.0,
         load=3000.0,
-        distance=1.0,
+        distance=distance,
         sample_rate=1000.0,
     )
+
+
+def test_road_run_follows_the_full_model(reduced: ReducedFETire) -> None:
+    rig = _cleat_run(start=0.5, distance=1.0)
     full = reduced.full.run(rig).timeseries
     mor = reduced.run(rig).timeseries
     assert correlation(full["t"], full["Fz"], mor["t"], mor["Fz"]) >= 0.95
@@ -83,13 +90,7 @@ def test_the_fast_road_run_gives_the_states_of_plain_newton(reduced: ReducedFETi
     # plain run evaluates the NumPy kernels with their tangent in every iteration
     assert reduced.kernels == "compiled" and reduced.reuse_tangent
     plain = ReducedFETire(reduced.full, reduced.reduction, kernels="numpy", reuse_tangent=False)
-    rig = RoadRun(
-        road=parse_road_spec("trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=0.3"),
-        speed=10.0,
-        load=3000.0,
-        distance=0.6,
-        sample_rate=1000.0,
-    )
+    rig = _cleat_run(start=0.3, distance=0.6)
     fast = reduced.run(rig).timeseries
     slow = plain.run(rig).timeseries
     assert correlation(slow["t"], slow["Fz"], fast["t"], fast["Fz"]) >= 0.999
