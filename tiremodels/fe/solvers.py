@@ -207,9 +207,14 @@ def _combine(terms: list[tuple[float, Matrix]]) -> Matrix:
         for coefficient, matrix in terms[1:]:
             total = total + coefficient * scipy.sparse.csr_matrix(cast(Any, matrix))
         return cast(Matrix, total)
-    dense = np.zeros(_shape(terms[0][1]))
-    for coefficient, matrix in terms:
-        dense += coefficient * _to_dense(matrix)
+    # one result and one scratch array: temporaries of these sizes (100 kB and more) are
+    # mapped and unmapped by the allocator on every call, which costs more than the sums
+    coefficient, first = terms[0]
+    dense = np.multiply(_to_dense(first), coefficient)
+    scratch = np.empty_like(dense)
+    for coefficient, matrix in terms[1:]:
+        np.multiply(_to_dense(matrix), coefficient, out=scratch)
+        dense += scratch
     return dense
 
 
@@ -771,7 +776,7 @@ class _Balance:
             if scipy.sparse.issparse(tangent) and scipy.sparse.issparse(extra_u):
                 tangent = cast(Any, tangent) + extra_u
             else:
-                tangent = _combine([(1.0, tangent), (1.0, extra_u)])
+                tangent = np.add(_to_dense(tangent), _to_dense(extra_u))
         return residual, tangent, velocity_tangent
 
 
@@ -835,21 +840,25 @@ def _alpha_interval(
         a_old=a,
     )  # fmt: skip
 
+    # Newton starts from the constant-velocity state u = u_n + h v_n (the acceleration that
+    # gives it); the constant-acceleration start a_n is the fallback when that state is
+    # inadmissible. On stiff systems (penalty contact) a_n alternates in sign from step to
+    # step and is the worse start: measured on the FE road run, 37 % more iterations and
+    # inverted elements at a third of the starts (docs/theory/fe_solvers.md, section 5).
+    constant_velocity = -(0.5 - beta) / beta * a
+
     def solve() -> NewtonResult:
         try:
             return newton(
-                step_system, a, tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
-                step=end,
+                step_system, constant_velocity, tolerance=tolerance,
+                max_iterations=max_iterations, fixed=fixed, step=end,
             )  # fmt: skip
         except ConvergenceError as error:
             if error.iteration != 0 or not error.reason.startswith("inadmissible"):
                 raise
-            # the constant-acceleration predictor inverted an element: start from the
-            # constant-velocity state u = u_n + h v_n instead
-            constant_velocity = -(0.5 - beta) / beta * a
             return newton(
-                step_system, constant_velocity, tolerance=tolerance,
-                max_iterations=max_iterations, fixed=fixed, step=end,
+                step_system, a, tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
+                step=end,
             )  # fmt: skip
 
     try:

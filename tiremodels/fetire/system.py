@@ -233,6 +233,8 @@ class LeadInRoad:
     def height(self, x: Any) -> FloatArray:
         """Height [m] at road coordinate ``x`` [m]."""
         s = np.asarray(x, dtype=np.float64)
+        if s.size and float(s.min()) >= self.road_from:  # past the taper: the road proper
+            return np.asarray(self.road.height(s), dtype=np.float64)
         share = np.clip((s - self.flat_until) / (self.road_from - self.flat_until), 0.0, 1.0)
         taper = 0.5 - 0.5 * np.cos(np.pi * share)
         inside = share > 0.0

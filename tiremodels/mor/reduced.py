@@ -585,8 +585,8 @@ class ReducedSystem(SteadyStates):
         self._window_z = self.X[window, 1]
         self._window_Vx = self.V[rows]
         self._window_Vz = self.V[rows + 1]
-        self._window_X = self.X[window]
-        self._window_offset = self.offset.reshape(-1, 2)[window]
+        self._window_V = np.concatenate([self._window_Vx, self._window_Vz])  # (2 n_window, k)
+        self._window_position = self.X[window] + self.offset.reshape(-1, 2)[window]
 
     def road_contact(
         self,
@@ -655,21 +655,22 @@ class ReducedSystem(SteadyStates):
         :meth:`contact_forces`. Returns the force, tangent, velocity tangent and the normal
         forces [N].
         """
-        Vx, Vz = self._window_Vx, self._window_Vz
-        current = self._window_X + self._window_offset + np.stack([Vx @ q, Vz @ q], axis=1)
+        n_window = self._window_z.size
+        # (x, z) of the window nodes from one product with the basis rows [V_x; V_z]
+        current = self._window_position + (self._window_V @ q).reshape(2, n_window).T
         velocity: FloatArray | None = None
         if contact.friction > 0.0:
             velocity = np.zeros_like(current)
             velocity[:, 0] = (
-                Vx @ rate
+                self._window_Vx @ rate
                 + omega * self._window_z
                 + omega * (self._window_convective @ q + self._convective_offset)
             )
         terms = contact.vertical_terms(current, time, stiffness, velocity)
         # nodes off the road carry no force and no tangent: project the touching ones only
         on = np.flatnonzero((terms.normal != 0.0) | (terms.k_zz != 0.0))
-        Vx, Vz = Vx[on], Vz[on]
-        stacked = np.concatenate([Vx, Vz])  # (2 n_on, k): the x rows, then the z rows
+        stacked = self._window_V[np.concatenate([on, on + n_window])]  # (2 n_on, k): x, z rows
+        Vx, Vz = stacked[: on.size], stacked[on.size :]
         force = stacked.T @ np.concatenate([terms.r_x[on], terms.r_z[on]])
         # sum_i V_i^T k_i V_i as one product: [Vx; Vz]^T [k_xx Vx + k_xz Vz; k_zx Vx + k_zz Vz]
         blocks = np.concatenate(
@@ -989,7 +990,8 @@ class ReducedSystem(SteadyStates):
             residual, tangent = structure(q)
             top = residual - softening @ q - ale_load
             matrix = np.zeros((size, size))
-            matrix[:k, :k] = tangent - softening
+            matrix[:k, :k] = tangent
+            matrix[:k, :k] -= softening
             if k_a == 0:
                 return top, matrix
             p = z[k:]
