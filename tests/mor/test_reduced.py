@@ -14,6 +14,7 @@ import pytest
 
 from tiremodels.mor import ReducedFETire, Reduction, ReductionMismatchError
 from tiremodels.mor.ecsw import ecsw_per_group
+from tiremodels.mor.reduced import _RimForce
 from tiremodels.rigs import Modal, RoadRun, StaticLoad
 from tiremodels.road import parse_road_spec
 from tiremodels.signals import correlation
@@ -127,6 +128,22 @@ def test_the_road_run_contact_equals_the_full_contact_projected(reduced: Reduced
             (force, expected), (tangent, expected_tangent), (damping, expected_damping)
         ):  # fmt: skip
             np.testing.assert_allclose(value, reference, atol=1e-12 * np.abs(reference).max())
+
+
+def test_the_rim_force_equals_the_full_rim_rows(reduced: ReducedFETire) -> None:
+    # the axle reaction's internal force: compiled kernels, the springs as matrix rows and the
+    # NumPy kernels for the rest, against the full assembly of the rim-touching elements
+    system = reduced.system
+    full = reduced.full.system
+    q = system._q(system.free_rolling(3000.0, 10.0))
+    q = q + 1e-3 * np.random.default_rng(1).standard_normal(q.size)
+    expected = full.assembler.assemble(
+        system.displacement(q), elements=full._touching, tangent=False
+    ).residual[full.fixed]
+    assert np.abs(expected).max() > 0.0
+    for compiled in (True, False):
+        rim = _RimForce(system, compiled=compiled)
+        np.testing.assert_allclose(rim(q), expected, atol=1e-12 * np.abs(expected).max())
 
 
 def test_the_solver_choices_travel_with_the_model(reduced: ReducedFETire) -> None:

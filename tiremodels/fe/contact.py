@@ -597,10 +597,26 @@ class RoadContact:
             tangent on the x dofs [N s/m] (None without friction), gaps, normal and friction
             forces. A reduced model projects these on its basis without sparse matrices.
         """
-        surface, slope, curvature = self._profile(current[:, 0], time)
-        gaps = current[:, 1] - surface
+        # the height at every node, the slope and the curvature only where a node is below the
+        # road: elsewhere force and tangent are zero whatever they are (a third of the road
+        # lookups, the hot spot of a reduced road run)
+        road = self.road_coordinate(current[:, 0], time)
+        heights = np.asarray(self.road.height(road), dtype=np.float64)
+        gaps = current[:, 1] - (heights + self.road_offset)
         depth, on = self._penalty(gaps)
         normal = stiffness * depth
+        slope = np.zeros(gaps.size)
+        curvature = np.zeros(gaps.size)
+        below = np.flatnonzero(depth > 0.0)
+        if below.size:
+            d = self.slope_step
+            s_below = road[below]
+            sides = np.asarray(
+                self.road.height(np.concatenate([s_below + d, s_below - d])), dtype=np.float64
+            )
+            h_plus, h_minus = sides[: below.size], sides[below.size :]
+            slope[below] = (h_plus - h_minus) / (2.0 * d)
+            curvature[below] = (h_plus - 2.0 * heights[below] + h_minus) / d**2
 
         # normal part: r = -f_n (-h', 1) ; K = c H grad g grad g^T + f_n h'' e_x e_x^T
         r_x = normal * slope

@@ -16,7 +16,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol, TypeAlias, cast
+from typing import Any, Literal, NamedTuple, Protocol, TypeAlias, cast
 
 import numpy as np
 import scipy.linalg
@@ -203,14 +203,19 @@ def _matvec(matrix: Matrix, vector: NDArray[Any]) -> NDArray[Any]:
 def _combine(terms: list[tuple[float, Matrix]]) -> Matrix:
     """``sum(c * A)`` over the terms; sparse when every matrix is sparse, dense otherwise."""
     if all(scipy.sparse.issparse(matrix) for _, matrix in terms):
-        total: Any = terms[0][0] * scipy.sparse.csr_matrix(cast(Any, terms[0][1]))
+
+        def scaled(coefficient: float, matrix: Matrix) -> Any:
+            sparse = scipy.sparse.csr_matrix(cast(Any, matrix))
+            return sparse if coefficient == 1.0 else coefficient * sparse
+
+        total: Any = scaled(*terms[0])
         for coefficient, matrix in terms[1:]:
-            total = total + coefficient * scipy.sparse.csr_matrix(cast(Any, matrix))
+            total = total + scaled(coefficient, matrix)
         return cast(Matrix, total)
     # one result and one scratch array: temporaries of these sizes (100 kB and more) are
     # mapped and unmapped by the allocator on every call, which costs more than the sums
     coefficient, first = terms[0]
-    dense = np.multiply(_to_dense(first), coefficient)
+    dense = np.multiply(_to_dense(first), coefficient)  # a new array, also for 1.0
     scratch = np.empty_like(dense)
     for coefficient, matrix in terms[1:]:
         np.multiply(_to_dense(matrix), coefficient, out=scratch)
@@ -743,12 +748,22 @@ class TimeHistory:
     iterations: NDArray[np.int64] = field(repr=False)
 
 
+class _Tangents(NamedTuple):
+    """The tangents of :class:`_Balance`: ``d/du`` of ``f_int`` and of ``f_s``, ``d f_s / dv``."""
+
+    internal: Matrix
+    state: Matrix | None
+    velocity: Matrix | None
+
+
 @dataclass(frozen=True)
 class _Balance:
     """Residual ``M a + (C + G) v + f_int(u) + f_s(u, v, t) - f_ext(t)`` (N) and its tangents.
 
-    Returns the residual, ``d/du`` (internal plus state force) and the extra velocity tangent of
-    the state force (None without one; the viscous matrix is added by the caller).
+    Returns the residual and the tangents of the internal and the state force, kept apart (the
+    viscous matrix is added by the caller). ``constant_sum`` remembers the step matrix's part
+    of the mass and viscous matrices, ``internal_sum`` that part plus the internal tangent's
+    while ``internal`` returns the same tangent object (modified Newton).
     """
 
     mass: Matrix
@@ -756,6 +771,8 @@ class _Balance:
     internal: ResidualTangent
     external: Callable[[float], NDArray[np.float64]]
     state_force: StateForce | None = None
+    constant_sum: _SameSum = field(default_factory=lambda: _SameSum(), repr=False)
+    internal_sum: _SameSum = field(default_factory=lambda: _SameSum(), repr=False)
 
     def __call__(
         self,
@@ -763,21 +780,41 @@ class _Balance:
         v: NDArray[np.float64],
         a: NDArray[np.float64],
         time: float,
-    ) -> tuple[NDArray[np.float64], Matrix, Matrix | None]:
+    ) -> tuple[NDArray[np.float64], _Tangents]:
         force, tangent = self.internal(u)
         residual = _matvec(self.mass, a) + np.asarray(force, dtype=np.float64).ravel()
         residual -= np.asarray(self.external(time), dtype=np.float64).ravel()
         if self.viscous is not None:
             residual += _matvec(self.viscous, v)
-        velocity_tangent: Matrix | None = None
-        if self.state_force is not None:
-            extra, extra_u, velocity_tangent = self.state_force(u, v, time)
-            residual += np.asarray(extra, dtype=np.float64).ravel()
-            if scipy.sparse.issparse(tangent) and scipy.sparse.issparse(extra_u):
-                tangent = cast(Any, tangent) + extra_u
-            else:
-                tangent = np.add(_to_dense(tangent), _to_dense(extra_u))
-        return residual, tangent, velocity_tangent
+        if self.state_force is None:
+            return residual, _Tangents(tangent, None, None)
+        extra, extra_u, velocity_tangent = self.state_force(u, v, time)
+        residual += np.asarray(extra, dtype=np.float64).ravel()
+        return residual, _Tangents(tangent, extra_u, velocity_tangent)
+
+
+class _SameSum:
+    """:func:`_combine`, returning its last sum again for the same matrix objects and factors.
+
+    An ``internal`` that keeps its tangent returns the same object again; the mass and the
+    viscous matrices are the same throughout. Their weighted sum is then formed once, not in
+    every Newton iteration. A returned matrix must not be changed in place (none is).
+    """
+
+    def __init__(self) -> None:
+        self._terms: list[tuple[float, Matrix]] = []
+        self._sum: Matrix | None = None
+
+    def __call__(self, terms: list[tuple[float, Matrix]]) -> Matrix:
+        same = len(terms) == len(self._terms) and all(
+            coefficient == old_coefficient and matrix is old_matrix
+            for (coefficient, matrix), (old_coefficient, old_matrix) in zip(
+                terms, self._terms, strict=True
+            )
+        )
+        if not same or self._sum is None:
+            self._terms, self._sum = list(terms), _combine(terms)
+        return self._sum
 
 
 @dataclass(frozen=True)
@@ -802,14 +839,22 @@ class _AlphaStep:
         u_f = (1.0 - alpha_f) * u_new + alpha_f * self.u_old
         v_f = (1.0 - alpha_f) * v_new + alpha_f * self.v_old
         a_m = (1.0 - alpha_m) * a_new + alpha_m * self.a_old
-        residual, tangent, velocity_tangent = self.balance(u_f, v_f, a_m, self.time_f)
-        # d residual / d a_new
-        terms = [(1.0 - alpha_m, self.balance.mass), ((1.0 - alpha_f) * beta * h * h, tangent)]
+        residual, tangents = self.balance(u_f, v_f, a_m, self.time_f)
+        # d residual / d a_new: the part of M, C + G and dF_int/du, then the state force's
+        c_u, c_v = (1.0 - alpha_f) * beta * h * h, (1.0 - alpha_f) * gamma * h
+        constant = [(1.0 - alpha_m, self.balance.mass)]
         if self.balance.viscous is not None:
-            terms.append(((1.0 - alpha_f) * gamma * h, self.balance.viscous))
-        if velocity_tangent is not None:
-            terms.append(((1.0 - alpha_f) * gamma * h, velocity_tangent))
-        return residual, _combine(terms)
+            constant.append((c_v, self.balance.viscous))
+        matrix = self.balance.constant_sum(constant)
+        matrix = self.balance.internal_sum([(1.0, matrix), (c_u, tangents.internal)])
+        varying = [
+            (coefficient, tangent)
+            for coefficient, tangent in ((c_u, tangents.state), (c_v, tangents.velocity))
+            if tangent is not None
+        ]
+        if not varying:
+            return residual, matrix
+        return residual, _combine([(1.0, matrix), *varying])
 
 
 def _alpha_interval(
@@ -999,7 +1044,7 @@ def integrate(
 
     # initial acceleration: M a0 = f_ext(t0) - (C + G) v0 - f_int(u0) on the free dofs
     a = np.zeros(size)
-    residual0, _, _ = balance(u, v, a, float(t[0]))
+    residual0, _ = balance(u, v, a, float(t[0]))
     try:
         a[free] = -_solve(_restrict(mass, free, size), residual0[free])
     except ArithmeticError as error:

@@ -235,12 +235,15 @@ class LeadInRoad:
         s = np.asarray(x, dtype=np.float64)
         if s.size and float(s.min()) >= self.road_from:  # past the taper: the road proper
             return np.asarray(self.road.height(s), dtype=np.float64)
-        share = np.clip((s - self.flat_until) / (self.road_from - self.flat_until), 0.0, 1.0)
-        taper = 0.5 - 0.5 * np.cos(np.pi * share)
-        inside = share > 0.0
         heights = np.full(s.shape, self.level)
-        if np.any(inside):
-            heights[inside] += taper[inside] * (self.road.height(s[inside]) - self.level)
+        past = s >= self.road_from
+        if np.any(past):
+            heights[past] = self.road.height(s[past])
+        blending = (s > self.flat_until) & ~past
+        if np.any(blending):
+            share = (s[blending] - self.flat_until) / (self.road_from - self.flat_until)
+            taper = 0.5 - 0.5 * np.cos(np.pi * share)
+            heights[blending] += taper * (self.road.height(s[blending]) - self.level)
         return heights
 
     @property

@@ -458,6 +458,66 @@ class _ReusedTangent:
         return retry
 
 
+class _RimForce:
+    """Internal force [N] on the rim dofs at ``u = u_0 + V q``: the elements touching the rim.
+
+    The axle reaction of every output sample needs it. The touching elements of the groups with
+    a compiled kernel are evaluated in one compiled call (``compiled``), the others with the
+    NumPy kernels; both give the full model's rim rows to round-off.
+    """
+
+    def __init__(self, system: ReducedSystem, *, compiled: bool) -> None:
+        full = system.full
+        groups = full.assembler.groups
+        touching = {name: elements for name, elements in full._touching.items() if elements.size}
+        fast = {
+            name: elements
+            for name, elements in touching.items()
+            if compiled and compilable(groups[name])
+        }
+        linear = {name: e for name, e in touching.items() if groups[name].kind in LINEAR_KINDS}
+        # every group named: a group left out of ``Assembler.assemble``'s mapping means all of it
+        none = np.zeros(0, dtype=np.int64)
+        self.others = {
+            name: touching.get(name, none) if name not in fast and name not in linear else none
+            for name in groups
+        }
+        self.any_others = any(elements.size for elements in self.others.values())
+        # linear groups (springs): r(u) = r(u_0) + K (u - u_0) exactly, on the rim rows
+        self.linear_constant = np.zeros(full.fixed.size)
+        self.linear_rows = np.zeros((full.fixed.size, system.V.shape[1]))
+        if linear:
+            only = {name: linear.get(name, none) for name in groups}
+            springs = full.assembler.assemble(system.offset, elements=only)
+            assert springs.tangent is not None
+            self.linear_constant = springs.residual[full.fixed]
+            self.linear_rows = np.asarray(springs.tangent[full.fixed] @ system.V)
+        self.system = system
+        self.fixed = full.fixed
+        self.kernels = CompiledResiduals(full.assembler, fast) if fast else None
+        if self.kernels is not None:
+            used, self.unique_of_row = np.unique(self.kernels.dofs, return_inverse=True)
+            self.basis = np.ascontiguousarray(system.V[used])
+            self.reference = system.offset[used]
+            position = {int(dof): index for index, dof in enumerate(used)}
+            self.fixed_used = np.array([position.get(int(dof), -1) for dof in self.fixed])
+
+    def __call__(self, q: FloatArray) -> FloatArray:
+        internal = self.linear_constant + self.linear_rows @ q
+        if self.kernels is not None:
+            u_rows = (self.reference + self.basis @ q)[self.unique_of_row]
+            summed = np.bincount(self.unique_of_row, self.kernels(u_rows), self.reference.size)
+            inside = self.fixed_used >= 0
+            internal[inside] += summed[self.fixed_used[inside]]
+        if self.any_others:
+            assembler = self.system.full.assembler
+            u = self.system.displacement(q)
+            internal += assembler.assemble(u, elements=self.others, tangent=False).residual[
+                self.fixed
+            ]
+        return internal
+
+
 class _ReducedAle:
     """Projected ALE terms, exact in the spin: ``G ~ Omega``, ``K_Omega, f_cf ~ Omega^2``."""
 
@@ -549,6 +609,7 @@ class ReducedSystem(SteadyStates):
         self._free: dict[tuple[float, float], LoadedState] = {}
         self._inflated: FloatArray | None = None
         self._damping: tuple[FloatArray, FloatArray] | None = None
+        self._rim: _RimForce | None = None
 
     # ------------------------------------------------------------------ coordinates
 
@@ -885,14 +946,13 @@ class ReducedSystem(SteadyStates):
         """
         full = self.full
         fixed = full.fixed
-        u = self.displacement(q)
         if linear is None:
-            internal = full.assembler.assemble(u, elements=full._touching, tangent=False).residual[
-                fixed
-            ]
+            if self._rim is None:
+                self._rim = _RimForce(self, compiled=self.forces.compiled)
+            internal = self._rim(q)
         else:
             u_lin, r_rows, K_rows = linear
-            internal = r_rows + K_rows @ (u - u_lin)
+            internal = r_rows + K_rows @ (self.displacement(q) - u_lin)
         _, fixed_damping = self.damping()
         ale = self.ale
         rows = (
@@ -908,7 +968,8 @@ class ReducedSystem(SteadyStates):
             if cavity.rim_force is not None:
                 air = cavity.rim_force @ pressure
         reaction = rows.reshape(-1, 2)
-        position = self.X[full.fixed_nodes] + u.reshape(-1, 2)[full.fixed_nodes]
+        rim_nodes = full.fixed_nodes
+        position = self.X[rim_nodes] + (self.offset[fixed] + self.V[fixed] @ q).reshape(-1, 2)
         fx = -float(reaction[:, 0].sum()) + float(air[0])
         fz = -float(reaction[:, 1].sum()) + float(air[1])
         my = -float(np.sum(position[:, 1] * reaction[:, 0] - position[:, 0] * reaction[:, 1]))
@@ -984,20 +1045,26 @@ class ReducedSystem(SteadyStates):
             mass = self.mass
             viscous = damping + gyroscopic
         size = k + k_a
+        # the last structural tangent and its step-matrix block: a kept tangent gives the same
+        # object again, which lets the integrator form the step matrix's fixed part once
+        last: list[Any] = [None, None]
 
         def internal(z: FloatArray) -> tuple[FloatArray, FloatArray]:
             q = z[:k]
             residual, tangent = structure(q)
             top = residual - softening @ q - ale_load
-            matrix = np.zeros((size, size))
-            matrix[:k, :k] = tangent
-            matrix[:k, :k] -= softening
+            if tangent is not last[0]:
+                matrix = np.zeros((size, size))
+                matrix[:k, :k] = tangent
+                matrix[:k, :k] -= softening
+                if k_a:
+                    matrix[:k, k:] = -S.T
+                    matrix[k:, k:] = acoustic
+                last[:] = [tangent, matrix]
             if k_a == 0:
-                return top, matrix
+                return top, last[1]
             p = z[k:]
-            matrix[:k, k:] = -S.T
-            matrix[k:, k:] = acoustic
-            return np.concatenate([top - S.T @ p, acoustic @ p]), matrix
+            return np.concatenate([top - S.T @ p, acoustic @ p]), last[1]
 
         vertical = contact.gap == "vertical"
         node_stiffness = contact.node_stiffness(self._compact_X)
