@@ -131,6 +131,38 @@ def test_every_lu_ordering_gives_the_same_solution_and_a_bad_one_is_refused() ->
         newton(system, np.zeros(60), ordering="AMD")  # type: ignore[arg-type]
 
 
+def _with_initial_tangent(
+    system: solvers.ResidualTangent, start: Vector
+) -> solvers.ResidualTangent:
+    """The system with its tangent at ``start`` kept throughout (modified Newton)."""
+    _, initial = system(start)
+
+    def kept(u: Vector) -> tuple[Vector, solvers.Matrix]:
+        return system(u)[0], initial
+
+    return kept
+
+
+def test_anderson_acceleration_speeds_up_a_kept_tangent_to_the_same_solution() -> None:
+    # modified Newton: the tangent of the unloaded state throughout
+    bar = hardening_bar(100)
+    cases = [(cubic_springs, np.zeros(2), 2), (bar, np.zeros(100), 4)]
+    iterations = []
+    for system, start, depth in cases:
+        kept = _with_initial_tangent(system, start)
+        reference = newton(system, start).solution
+        plain = newton(kept, start, max_iterations=200)
+        accelerated = newton(kept, start, max_iterations=200, anderson=depth)
+        for result in (plain, accelerated):
+            np.testing.assert_allclose(result.solution, reference, rtol=1e-6)
+        iterations.append((plain.iterations, accelerated.iterations))
+    # measured: springs 31 -> 9 (depth 2 >= the 2 dofs: a secant method), bar 21 -> 17
+    assert iterations[0][1] < iterations[0][0] / 2
+    assert iterations[1][1] < iterations[1][0]
+    with pytest.raises(ValueError, match=r"anderson = -1 must be an integer >= 0"):
+        newton(cubic_springs, np.zeros(2), anderson=-1)
+
+
 def test_newton_keeps_fixed_dofs_at_their_start_values() -> None:
     start = np.array([0.0, 0.004])
     result = newton(cubic_springs, start, fixed=[1])
@@ -521,12 +553,12 @@ def test_a_step_that_fails_with_a_reused_tangent_is_retried_with_a_new_one() -> 
             self.refreshes += 1
             return retry
 
-    # kept at a hundred times the true stiffness, modified Newton creeps and cannot converge
-    hopeless = Reused(100.0)
+    # kept with the wrong sign, the correction goes uphill and the line search fails
+    hopeless = Reused(-100.0)
     with pytest.raises(ConvergenceError):
         integrate(np.eye(1), None, hopeless, no_load(1), [0.01], [0.0], times, max_iterations=8)
     assert hopeless.refreshes == 0
-    refreshed = Reused(100.0)
+    refreshed = Reused(-100.0)
     history = integrate(
         np.eye(1), None, refreshed, no_load(1), [0.01], [0.0], times, max_iterations=8,
         tangent_reuse=refreshed,

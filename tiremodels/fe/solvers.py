@@ -68,6 +68,11 @@ LoadSystem: TypeAlias = Callable[[NDArray[np.float64], float], tuple[NDArray[np.
 ARMIJO = 1e-4
 #: Most step reductions one line search tries before it reports "no decrease".
 MAX_BACKTRACKS = 12
+
+#: Depth of the Anderson acceleration of :func:`integrate`'s Newton iterations with a kept
+#: tangent (``tangent_reuse``); measured in docs/theory/fe_solvers.md, section 5 (a quarter
+#: fewer residual evaluations, and far fewer failed steps that need exact tangents).
+KEPT_TANGENT_ANDERSON = 4
 #: Systems with at most this many free dofs are solved by dense eigen-solvers.
 DENSE_EIGEN_LIMIT = 120
 #: A load step that converged within this many Newton iterations is "easy": the increment grows.
@@ -232,6 +237,62 @@ def _norm(vector: NDArray[np.float64]) -> float:
 # --------------------------------------------------------------------------------------------
 
 
+def _trial(
+    system: ResidualTangent, trial: NDArray[np.float64], free: NDArray[np.intp], tangent: Matrix
+) -> tuple[NDArray[np.float64], Matrix]:
+    """Residual on the free dofs and tangent at a trial point; NaN where it is inadmissible."""
+    try:
+        residual, trial_tangent = system(trial.copy())
+    except InadmissibleStateError as error:
+        # an inverted element is a step too long: backtrack like a non-finite residual
+        logger.debug("newton: inadmissible trial state (%s)", error)
+        return np.full(free.size, math.nan), tangent
+    return np.asarray(residual, dtype=float).ravel()[free], trial_tangent
+
+
+def _converged(
+    norm: float, step_size: float, u: NDArray[np.float64], tolerance: float, scale: float
+) -> bool:
+    """The residual test, or a correction at round-off with a small residual (stagnation)."""
+    return norm <= tolerance * scale or (
+        step_size <= tolerance * max(_norm(u), 1.0) and norm <= math.sqrt(tolerance) * scale
+    )
+
+
+class _Anderson:
+    """Anderson acceleration (type II, depth ``m``) of the iteration ``x <- x + d(x)``.
+
+    With the differences ``dX``, ``dD`` of the last ``m + 1`` iterates and corrections, the
+    accelerated step is ``d - (dX + dD) gamma`` with ``gamma = argmin |d - dD gamma|``
+    (Walker & Ni 2011). Returns None while there is no history.
+    """
+
+    def __init__(self, depth: int) -> None:
+        self.depth = depth
+        self.restart()
+
+    def restart(self) -> None:
+        """Forget the history (after a step that was not the accelerated one)."""
+        self._x: NDArray[np.float64] | None = None
+        self._d: NDArray[np.float64] | None = None
+        self._dx: list[NDArray[np.float64]] = []
+        self._dd: list[NDArray[np.float64]] = []
+
+    def __call__(
+        self, x: NDArray[np.float64], d: NDArray[np.float64]
+    ) -> NDArray[np.float64] | None:
+        if self._x is not None and self._d is not None:
+            self._dx = [*self._dx, x - self._x][-self.depth :]
+            self._dd = [*self._dd, d - self._d][-self.depth :]
+        self._x, self._d = x.copy(), d.copy()
+        if not self._dd:
+            return None
+        differences = np.stack(self._dd, axis=1)
+        gamma = np.linalg.lstsq(differences, d, rcond=None)[0]
+        step: NDArray[np.float64] = d - (np.stack(self._dx, axis=1) + differences) @ gamma
+        return step if np.all(np.isfinite(step)) else None
+
+
 def newton(
     system: ResidualTangent,
     start: ArrayLike,
@@ -242,6 +303,7 @@ def newton(
     fixed: ArrayLike | None = None,
     step: float | None = None,
     ordering: Ordering = "MMD_AT_PLUS_A",
+    anderson: int = 0,
 ) -> NewtonResult:
     """Solve ``r(u) = 0`` by Newton's method with a backtracking line search.
 
@@ -272,6 +334,12 @@ def newton(
     ordering : str, optional
         Fill-reducing column ordering of the sparse LU (:data:`ORDERINGS`, SuperLU's
         ``permc_spec``).
+    anderson : int, optional
+        Depth ``m`` of Anderson acceleration (0: none), for a ``system`` whose tangent is not
+        exact (a kept tangent: modified Newton converges linearly). The Newton corrections are
+        the residuals of a fixed-point map; the accelerated step combines the last ``m + 1``
+        of them by least squares. It is taken when its full length passes the line search
+        test; otherwise the plain correction is, with backtracking, and the history restarts.
 
     Returns
     -------
@@ -290,6 +358,8 @@ def newton(
         raise ValueError(f"max_iterations = {max_iterations} must be >= 1")
     if ordering not in ORDERINGS:
         raise ValueError(f"ordering = {ordering!r} must be one of {ORDERINGS}")
+    if isinstance(anderson, bool) or not isinstance(anderson, int) or anderson < 0:
+        raise ValueError(f"anderson = {anderson!r} must be an integer >= 0")
     u = np.array(start, dtype=float).ravel()
     free = _free_dofs(u.size, fixed)
 
@@ -306,6 +376,7 @@ def newton(
     if norm <= tolerance * scale:
         return NewtonResult(u, 0, tuple(history))
 
+    accelerator = _Anderson(anderson) if anderson else None
     for iteration in range(1, max_iterations + 1):
         try:
             correction = -_solve(_restrict(tangent, free, u.size), residual_free, ordering)
@@ -315,18 +386,28 @@ def newton(
             ) from error
 
         phi = 0.5 * float(residual_free @ residual_free)
+        accelerated = None if accelerator is None else accelerator(u[free], correction)
+        if accelerated is not None:
+            trial = u.copy()
+            trial[free] += accelerated
+            trial_free, trial_tangent = _trial(system, trial, free, tangent)
+            trial_phi = 0.5 * float(trial_free @ trial_free)
+            if math.isfinite(trial_phi) and trial_phi <= (1.0 - 2.0 * ARMIJO) * phi:
+                u, residual_free, tangent = trial, trial_free, trial_tangent
+                norm = _norm(residual_free)
+                history.append(norm)
+                if _converged(norm, _norm(accelerated), u, tolerance, scale):
+                    return NewtonResult(u, iteration, tuple(history))
+                continue
+            assert accelerator is not None
+            accelerator.restart()  # the plain step follows, from this iterate
+            accelerator(u[free], correction)
+
         alpha = 1.0
         for backtrack in range(MAX_BACKTRACKS + 1):
             trial = u.copy()
             trial[free] += alpha * correction
-            try:
-                trial_residual, trial_tangent = system(trial.copy())
-            except InadmissibleStateError as error:
-                # an inverted element is a step too long: backtrack like a non-finite residual
-                logger.debug("newton: inadmissible trial state (%s)", error)
-                trial_residual = np.full(u.size, math.nan)
-                trial_tangent = tangent
-            trial_free = np.asarray(trial_residual, dtype=float).ravel()[free]
+            trial_free, trial_tangent = _trial(system, trial, free, tangent)
             trial_phi = 0.5 * float(trial_free @ trial_free)
             finite = math.isfinite(trial_phi)
             if not line_search:
@@ -360,9 +441,7 @@ def newton(
             "newton%s: iteration %d, |r| = %.3e, |du| = %.3e, alpha = %.3g",
             "" if step is None else f" (step {step:.6g})", iteration, norm, step_size, alpha,
         )  # fmt: skip
-        if norm <= tolerance * scale or (
-            step_size <= tolerance * max(_norm(u), 1.0) and norm <= math.sqrt(tolerance) * scale
-        ):
+        if _converged(norm, step_size, u, tolerance, scale):
             return NewtonResult(u, iteration, tuple(history))
 
     raise ConvergenceError(
@@ -891,19 +970,21 @@ def _alpha_interval(
     # step and is the worse start: measured on the FE road run, 37 % more iterations and
     # inverted elements at a third of the starts (docs/theory/fe_solvers.md, section 5).
     constant_velocity = -(0.5 - beta) / beta * a
+    # a kept tangent converges linearly: accelerate it
+    depth = KEPT_TANGENT_ANDERSON if tangent_reuse is not None else 0
 
     def solve() -> NewtonResult:
         try:
             return newton(
                 step_system, constant_velocity, tolerance=tolerance,
-                max_iterations=max_iterations, fixed=fixed, step=end,
+                max_iterations=max_iterations, fixed=fixed, step=end, anderson=depth,
             )  # fmt: skip
         except ConvergenceError as error:
             if error.iteration != 0 or not error.reason.startswith("inadmissible"):
                 raise
             return newton(
                 step_system, a, tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
-                step=end,
+                step=end, anderson=depth,
             )  # fmt: skip
 
     try:
