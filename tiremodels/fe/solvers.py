@@ -217,8 +217,8 @@ def _combine(terms: list[tuple[float, Matrix]]) -> Matrix:
         for coefficient, matrix in terms[1:]:
             total = total + scaled(coefficient, matrix)
         return cast(Matrix, total)
-    # one result and one scratch array: temporaries of these sizes (100 kB and more) are
-    # mapped and unmapped by the allocator on every call, which costs more than the sums
+    # one result and one scratch array: a temporary per term would be allocated (and, from
+    # 128 kB, mapped and unmapped) in every call, which can cost more than the sums
     coefficient, first = terms[0]
     dense = np.multiply(_to_dense(first), coefficient)  # a new array, also for 1.0
     scratch = np.empty_like(dense)
@@ -396,6 +396,10 @@ def newton(
                 u, residual_free, tangent = trial, trial_free, trial_tangent
                 norm = _norm(residual_free)
                 history.append(norm)
+                logger.debug(
+                    "newton%s: iteration %d, |r| = %.3e, accelerated",
+                    "" if step is None else f" (step {step:.6g})", iteration, norm,
+                )  # fmt: skip
                 if _converged(norm, _norm(accelerated), u, tolerance, scale):
                     return NewtonResult(u, iteration, tuple(history))
                 continue
@@ -1047,8 +1051,9 @@ def integrate(
 
     Each step solves, for the new acceleration ``a_{n+1}`` with :func:`newton`, the
     alpha-weighted balance ``M a_{n+1-alpha_m} + (C + G) v_{n+1-alpha_f} + f_int(u_{n+1-alpha_f})
-    = f_ext(t_{n+1-alpha_f})`` with Newmark updates of ``u`` and ``v``. The initial acceleration
-    comes from the equation at ``times[0]``. See ``docs/theory/fe_solvers.md`` section 5.
+    = f_ext(t_{n+1-alpha_f})`` with Newmark updates of ``u`` and ``v``, starting from the
+    constant-velocity state ``u_n + h v_n``. The initial acceleration comes from the equation at
+    ``times[0]``. See ``docs/theory/fe_solvers.md`` section 5.
 
     Parameters
     ----------
@@ -1057,7 +1062,10 @@ def integrate(
     damping : sparse or dense matrix, shape (n, n), or None
         Viscous damping ``C`` (N s/m); None for none.
     internal : callable
-        ``f, K = internal(u)``: internal force (N) and its tangent (N/m) at ``u`` (m).
+        ``f, K = internal(u)``: internal force (N) and its tangent (N/m) at ``u`` (m). It may
+        return the same tangent object again (a kept tangent): the step matrix's part of the
+        mass, damping and that tangent is then not formed anew. A returned matrix must not be
+        changed in place afterwards.
     external : callable
         ``f_ext(t)``: external force (N), shape (n,), at time ``t`` (s).
     u0, v0 : array_like, shape (n,)
@@ -1092,7 +1100,8 @@ def integrate(
         For an ``internal`` that keeps its tangent between evaluations (modified Newton): told
         the Newton iterations of every accepted step (``accepted``); when a step fails it is
         asked to compute exact tangents until the step is accepted (``refresh``), and the step
-        is retried at full length before any halving.
+        is retried at full length before any halving. Its Newton iterations are
+        Anderson-accelerated (:data:`KEPT_TANGENT_ANDERSON`).
 
     Returns
     -------
