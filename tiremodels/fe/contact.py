@@ -378,17 +378,20 @@ class RoadContact:
         """Road surface height in the mesh frame, ``h(s) + road_offset`` [m], under spatial x."""
         return self.road.height(self.road_coordinate(x, time)) + self.road_offset
 
-    def _profile(self, x: FloatArray, time: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Surface height [m], slope h' [-] and curvature h'' [1/m] under spatial x."""
-        return self._road_profile(self.road_coordinate(x, time))
-
     def _road_profile(self, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Surface height ``h + road_offset`` [m], h' [-] and h'' [1/m] at road coordinates s."""
+        heights = np.asarray(self.road.height(s), dtype=np.float64)
+        return heights + self.road_offset, *self._slope_curvature(s, heights)
+
+    def _slope_curvature(self, s: FloatArray, heights: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Slope h' [-] and curvature h'' [1/m] at road coordinates s, where h(s) = heights [m].
+
+        Central differences over ``slope_step``, both sides in one road call.
+        """
         d = self.slope_step
-        n = s.size
-        heights = self.road.height(np.concatenate([s, s + d, s - d]))  # one call: cheaper
-        h0, hp, hm = heights[:n], heights[n : 2 * n], heights[2 * n :]
-        return h0 + self.road_offset, (hp - hm) / (2.0 * d), (hp - 2.0 * h0 + hm) / d**2
+        sides = np.asarray(self.road.height(np.concatenate([s + d, s - d])), dtype=np.float64)
+        h_plus, h_minus = sides[: s.size], sides[s.size :]
+        return (h_plus - h_minus) / (2.0 * d), (h_plus - 2.0 * heights + h_minus) / d**2
 
     def gaps(self, positions: ArrayLike, time: float = 0.0) -> FloatArray:
         """Gaps of the candidate nodes [m], vertical or normal as chosen by :attr:`gap`.
@@ -609,14 +612,7 @@ class RoadContact:
         curvature = np.zeros(gaps.size)
         below = np.flatnonzero(depth > 0.0)
         if below.size:
-            d = self.slope_step
-            s_below = road[below]
-            sides = np.asarray(
-                self.road.height(np.concatenate([s_below + d, s_below - d])), dtype=np.float64
-            )
-            h_plus, h_minus = sides[: below.size], sides[below.size :]
-            slope[below] = (h_plus - h_minus) / (2.0 * d)
-            curvature[below] = (h_plus - 2.0 * heights[below] + h_minus) / d**2
+            slope[below], curvature[below] = self._slope_curvature(road[below], heights[below])
 
         # normal part: r = -f_n (-h', 1) ; K = c H grad g grad g^T + f_n h'' e_x e_x^T
         r_x = normal * slope

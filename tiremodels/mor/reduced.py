@@ -645,8 +645,7 @@ class ReducedSystem(SteadyStates):
         self._convective_offset = (convective @ self.offset)[rows]
         self._window_z = self.X[window, 1]
         self._window_Vx = self.V[rows]
-        self._window_Vz = self.V[rows + 1]
-        self._window_V = np.concatenate([self._window_Vx, self._window_Vz])  # (2 n_window, k)
+        self._window_V = np.concatenate([self._window_Vx, self.V[rows + 1]])  # (2 n_window, k)
         self._window_position = self.X[window] + self.offset.reshape(-1, 2)[window]
 
     def road_contact(
