@@ -12,6 +12,7 @@ import pickle
 import numpy as np
 import pytest
 
+from tiremodels.fe.lowrank import LowRankTangent
 from tiremodels.mor import ReducedFETire, Reduction, ReductionMismatchError
 from tiremodels.mor.ecsw import ecsw_per_group
 from tiremodels.mor.reduced import _RimForce
@@ -128,6 +129,16 @@ def test_the_road_run_contact_equals_the_full_contact_projected(reduced: Reduced
             (force, expected), (tangent, expected_tangent), (damping, expected_damping)
         ):  # fmt: skip
             np.testing.assert_allclose(value, reference, atol=1e-12 * np.abs(reference).max())
+        # the same tangents as factors (the road run's Woodbury solve)
+        _, factored, factored_damping, _ = system.vertical_contact(
+            contact, stiffness, q, rate, free.omega, time, factored=True
+        )
+        assert isinstance(factored, LowRankTangent) and isinstance(factored_damping, LowRankTangent)
+        assert factored.rank == 2 * np.count_nonzero(normal)
+        for value, reference in ((factored, tangent), (factored_damping, damping)):
+            np.testing.assert_allclose(
+                value.toarray(), reference, atol=1e-12 * np.abs(reference).max()
+            )
 
 
 def test_the_rim_force_equals_the_full_rim_rows(reduced: ReducedFETire) -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, NamedTuple, Protocol, TypeAlias, cast
 
@@ -26,12 +26,14 @@ from numpy.typing import ArrayLike, NDArray
 from tqdm import tqdm
 
 from tiremodels.fe.errors import InadmissibleStateError
+from tiremodels.fe.lowrank import KeptFactors, LowRankTangent, UpdatedMatrix, low_rank_sum
 
 __all__ = [
     "ORDERINGS",
     "ConvergenceError",
     "GeneralizedAlpha",
     "LoadSystem",
+    "LowRankTangent",
     "Matrix",
     "NewtonResult",
     "Ordering",
@@ -54,11 +56,20 @@ Matrix: TypeAlias = NDArray[np.float64] | scipy.sparse.spmatrix | scipy.sparse.s
 #: ``r, K = system(u)``: residual (n,) and tangent dr/du (n, n) at the unknowns ``u`` (n,).
 ResidualTangent: TypeAlias = Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], Matrix]]
 
+#: A Newton system's tangent: a matrix, or a dense one with a low-rank part kept as factors.
+SolverMatrix: TypeAlias = Matrix | UpdatedMatrix
+
+#: ``r, K = system(u)`` as :func:`newton` takes it (an :class:`UpdatedMatrix` tangent too).
+NewtonSystem: TypeAlias = Callable[[NDArray[np.float64]], tuple[NDArray[np.float64], SolverMatrix]]
+
+#: A state force's tangent: a matrix, or a :class:`~tiremodels.fe.lowrank.LowRankTangent`.
+StateTangent: TypeAlias = Matrix | LowRankTangent
+
 #: ``f, K_u, K_v = force(u, v, t)``: a state- and time-dependent force (n,) on the residual side
 #: (e.g. contact with a moving road and friction) with its tangents d f/d u and d f/d v (or None).
 StateForce: TypeAlias = Callable[
     [NDArray[np.float64], NDArray[np.float64], float],
-    tuple[NDArray[np.float64], Matrix, Matrix | None],
+    tuple[NDArray[np.float64], StateTangent, StateTangent | None],
 ]
 
 #: ``r, K = system(u, load_factor)``: residual and tangent at ``u`` under the load factor in [0, 1].
@@ -167,17 +178,28 @@ def _restrict(matrix: Matrix, free: NDArray[np.intp], size: int) -> Matrix:
     return dense[np.ix_(free, free)]
 
 
+def _restrict_step(matrix: SolverMatrix, free: NDArray[np.intp], size: int) -> SolverMatrix:
+    """:func:`_restrict` for a Newton tangent; an :class:`UpdatedMatrix` stays one when whole."""
+    if isinstance(matrix, UpdatedMatrix):
+        return matrix if free.size == size else _restrict(matrix.toarray(), free, size)
+    return _restrict(matrix, free, size)
+
+
 #: Fill-reducing orderings :func:`newton` accepts (SuperLU's ``permc_spec``).
 Ordering: TypeAlias = Literal["MMD_AT_PLUS_A", "COLAMD", "MMD_ATA", "NATURAL"]
 ORDERINGS: tuple[Ordering, ...] = ("MMD_AT_PLUS_A", "COLAMD", "MMD_ATA", "NATURAL")
 
 
 def _solve(
-    matrix: Matrix, rhs: NDArray[np.float64], ordering: Ordering = "MMD_AT_PLUS_A"
+    matrix: SolverMatrix,
+    rhs: NDArray[np.float64],
+    ordering: Ordering = "MMD_AT_PLUS_A",
 ) -> NDArray[np.float64]:
     """Solve ``matrix x = rhs`` directly; ``ArithmeticError`` when singular or non-finite."""
     try:
-        if scipy.sparse.issparse(matrix):
+        if isinstance(matrix, UpdatedMatrix):
+            solution = matrix.solve(rhs)
+        elif scipy.sparse.issparse(matrix):
             # default: minimum degree on A^T + A, far less fill than COLAMD on the ring-shaped
             # tire meshes; spoked meshes (the NPT) fill far less with COLAMD
             lu = scipy.sparse.linalg.splu(
@@ -193,7 +215,9 @@ def _solve(
     return solution
 
 
-def _to_dense(matrix: Matrix) -> NDArray[np.float64]:
+def _to_dense(matrix: Matrix | LowRankTangent | UpdatedMatrix) -> NDArray[np.float64]:
+    if isinstance(matrix, LowRankTangent | UpdatedMatrix):
+        return matrix.toarray()
     if scipy.sparse.issparse(matrix):
         return np.asarray(scipy.sparse.csr_matrix(cast(Any, matrix)).toarray(), dtype=np.float64)
     return np.asarray(matrix, dtype=np.float64)
@@ -205,11 +229,11 @@ def _matvec(matrix: Matrix, vector: NDArray[Any]) -> NDArray[Any]:
     return product.ravel() if vector.ndim == 1 else product
 
 
-def _combine(terms: list[tuple[float, Matrix]]) -> Matrix:
+def _combine(terms: Sequence[tuple[float, Matrix | LowRankTangent]]) -> Matrix:
     """``sum(c * A)`` over the terms; sparse when every matrix is sparse, dense otherwise."""
     if all(scipy.sparse.issparse(matrix) for _, matrix in terms):
 
-        def scaled(coefficient: float, matrix: Matrix) -> Any:
+        def scaled(coefficient: float, matrix: Matrix | LowRankTangent) -> Any:
             sparse = scipy.sparse.csr_matrix(cast(Any, matrix))
             return sparse if coefficient == 1.0 else coefficient * sparse
 
@@ -238,8 +262,11 @@ def _norm(vector: NDArray[np.float64]) -> float:
 
 
 def _trial(
-    system: ResidualTangent, trial: NDArray[np.float64], free: NDArray[np.intp], tangent: Matrix
-) -> tuple[NDArray[np.float64], Matrix]:
+    system: NewtonSystem,
+    trial: NDArray[np.float64],
+    free: NDArray[np.intp],
+    tangent: SolverMatrix,
+) -> tuple[NDArray[np.float64], SolverMatrix]:
     """Residual on the free dofs and tangent at a trial point; NaN where it is inadmissible."""
     try:
         residual, trial_tangent = system(trial.copy())
@@ -294,7 +321,7 @@ class _Anderson:
 
 
 def newton(
-    system: ResidualTangent,
+    system: NewtonSystem,
     start: ArrayLike,
     *,
     tolerance: float = 1e-8,
@@ -379,7 +406,7 @@ def newton(
     accelerator = _Anderson(anderson) if anderson else None
     for iteration in range(1, max_iterations + 1):
         try:
-            correction = -_solve(_restrict(tangent, free, u.size), residual_free, ordering)
+            correction = -_solve(_restrict_step(tangent, free, u.size), residual_free, ordering)
         except ArithmeticError as error:
             raise ConvergenceError(
                 str(error), step=step, iteration=iteration, history=tuple(history)
@@ -835,8 +862,8 @@ class _Tangents(NamedTuple):
     """The tangents of :class:`_Balance`: ``d/du`` of ``f_int`` and of ``f_s``, ``d f_s / dv``."""
 
     internal: Matrix
-    state: Matrix | None
-    velocity: Matrix | None
+    state: StateTangent | None
+    velocity: StateTangent | None
 
 
 @dataclass(frozen=True)
@@ -846,7 +873,9 @@ class _Balance:
     Returns the residual and the tangents of the internal and the state force, kept apart (the
     viscous matrix is added by the caller). ``constant_sum`` remembers the step matrix's part
     of the mass and viscous matrices, ``internal_sum`` that part plus the internal tangent's
-    while ``internal`` returns the same tangent object (modified Newton).
+    while ``internal`` returns the same tangent object (modified Newton). ``factors`` keeps the
+    LU factors of that sum for state forces with :class:`~tiremodels.fe.lowrank.LowRankTangent`
+    tangents.
     """
 
     mass: Matrix
@@ -856,6 +885,7 @@ class _Balance:
     state_force: StateForce | None = None
     constant_sum: _SameSum = field(default_factory=lambda: _SameSum(), repr=False)
     internal_sum: _SameSum = field(default_factory=lambda: _SameSum(), repr=False)
+    factors: KeptFactors = field(default_factory=KeptFactors, repr=False)
 
     def __call__(
         self,
@@ -914,7 +944,7 @@ class _AlphaStep:
     v_old: NDArray[np.float64]
     a_old: NDArray[np.float64]
 
-    def __call__(self, a_new: NDArray[np.float64]) -> tuple[NDArray[np.float64], Matrix]:
+    def __call__(self, a_new: NDArray[np.float64]) -> tuple[NDArray[np.float64], SolverMatrix]:
         alpha_m, alpha_f, beta, gamma = self.scheme.parameters()
         h = self.h
         u_new = self.u_pred + beta * h * h * a_new
@@ -937,6 +967,11 @@ class _AlphaStep:
         ]
         if not varying:
             return residual, matrix
+        low_rank = [(c, tangent) for c, tangent in varying if isinstance(tangent, LowRankTangent)]
+        if low_rank and len(low_rank) == len(varying) and isinstance(matrix, np.ndarray):
+            # the rest stays the same object: Newton solves by the Woodbury identity with its
+            # kept factors (tiremodels.fe.lowrank)
+            return residual, UpdatedMatrix(matrix, low_rank_sum(low_rank), self.balance.factors)
         return residual, _combine([(1.0, matrix), *varying])
 
 

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from tiremodels.fe.assembly import Assembler
 from tiremodels.fe.compiled import CompiledResiduals, compilable
 from tiremodels.fe.contact import ContactState, RoadContact
+from tiremodels.fe.lowrank import LowRankTangent
 from tiremodels.fe.solvers import load_stepping
 from tiremodels.fetire.system import (
     RAYLEIGH_FREQUENCIES,
@@ -647,6 +648,8 @@ class ReducedSystem(SteadyStates):
         self._window_Vx = self.V[rows]
         self._window_V = np.concatenate([self._window_Vx, self.V[rows + 1]])  # (2 n_window, k)
         self._window_position = self.X[window] + self.offset.reshape(-1, 2)[window]
+        # candidate columns of the factored contact tangent: [V_x; V_z] of the window, transposed
+        self._window_columns = np.ascontiguousarray(self._window_V.T)
 
     def road_contact(
         self,
@@ -707,13 +710,18 @@ class ReducedSystem(SteadyStates):
         rate: FloatArray,
         omega: float,
         time: float,
-    ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray]:
+        *,
+        factored: bool = False,
+    ) -> tuple[FloatArray, Any, Any, FloatArray]:
         """Reduced vertical-gap contact without sparse matrices (the road-run hot path).
 
         Projects the per-node terms of :meth:`~tiremodels.fe.contact.RoadContact.vertical_terms`
         with the basis rows of the window nodes: the same force and tangents as
         :meth:`contact_forces`. Returns the force, tangent, velocity tangent and the normal
-        forces [N].
+        forces [N]. With ``factored`` the tangents are
+        :class:`~tiremodels.fe.lowrank.LowRankTangent` s ``[V_x; V_z]_on^T R`` (the touching
+        nodes' basis rows and a right factor): the integrator then solves its step by the
+        Woodbury identity instead of forming the (k, k) products.
         """
         n_window = self._window_z.size
         # (x, z) of the window nodes from one product with the basis rows [V_x; V_z]
@@ -739,14 +747,23 @@ class ReducedSystem(SteadyStates):
                 terms.k_zx[on, None] * Vx + terms.k_zz[on, None] * Vz,
             ]
         )
-        velocity_tangent: FloatArray | None = None
+        velocity_tangent: Any = None
+        damped: FloatArray | None = None
         if terms.slip_damping is not None:
             damped = terms.slip_damping[on, None] * Vx
-            velocity_tangent = Vx.T @ damped
             if omega != 0.0:  # convective slip rate Omega dR/dv D
                 blocks[: on.size] += omega * (
                     terms.slip_damping[on, None] * self._window_convective[on]
                 )
+        if factored:
+            selected = np.concatenate([on, on + n_window])
+            tangent: Any = LowRankTangent(self._window_columns, selected, blocks)
+            if damped is not None:  # on the x rows: the z rows of the right factor are zero
+                right = np.concatenate([damped, np.zeros_like(damped)])
+                velocity_tangent = LowRankTangent(self._window_columns, selected, right)
+            return force, tangent, velocity_tangent, terms.normal
+        if damped is not None:
+            velocity_tangent = Vx.T @ damped
         tangent = stacked.T @ blocks
         return force, tangent, velocity_tangent, terms.normal
 
@@ -1070,10 +1087,10 @@ class ReducedSystem(SteadyStates):
 
         def contact_terms(
             q: FloatArray, rate: FloatArray, time: float
-        ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        ) -> tuple[FloatArray, Any, Any]:
             if vertical:
                 force, tangent, velocity_tangent, _ = self.vertical_contact(
-                    contact, node_stiffness, q, rate, omega, time
+                    contact, node_stiffness, q, rate, omega, time, factored=True
                 )
             else:
                 _, force, tangent, velocity_tangent = self.contact_forces(
@@ -1081,12 +1098,29 @@ class ReducedSystem(SteadyStates):
                 )
             return force, tangent, velocity_tangent
 
+        # the factored tangents' candidate columns, with the cavity's zero rows
+        columns = np.zeros((size, self._window_columns.shape[1]))
+        columns[:k] = self._window_columns
+
+        def padded_factors(tangent: LowRankTangent | None) -> LowRankTangent | None:
+            if tangent is None:
+                return None
+            right = np.zeros((tangent.rank, size))
+            right[:, :k] = tangent.right
+            return LowRankTangent(columns, tangent.selected, right)
+
         def contact_force(
             z: FloatArray, rate: FloatArray, time: float
-        ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        ) -> tuple[FloatArray, Any, Any]:
             force, tangent, velocity_tangent = contact_terms(z[:k], rate[:k], time)
             if k_a == 0:
                 return force, tangent, velocity_tangent
+            if isinstance(tangent, LowRankTangent):
+                return (
+                    np.concatenate([force, np.zeros(k_a)]),
+                    padded_factors(tangent),
+                    padded_factors(velocity_tangent),
+                )
             padded = np.zeros((size, size))
             padded[:k, :k] = tangent
             padded_velocity = None
