@@ -635,7 +635,9 @@ def _periodic_interpolation(
     xs = _as_float_array(x)
     sample_count = grid_heights.size - 1
     position = np.mod(xs, length) * (sample_count / length)
-    lower = np.clip(np.floor(position).astype(np.intp), 0, sample_count - 1)
+    # np.clip's Python wrapper costs more than the two ufuncs: the road lookups are the hot
+    # spot of a reduced road run
+    lower = np.minimum(np.maximum(np.floor(position).astype(np.intp), 0), sample_count - 1)
     fraction = position - lower
     result: NDArray[np.float64] = (1.0 - fraction) * grid_heights[lower] + fraction * grid_heights[
         lower + 1
