@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -539,6 +540,76 @@ def test_averaged_cleat_has_a_continuous_slope() -> None:
     # the raw cleat's slope jumps by 1 at its kinks; the 24-point average by <= 6.4 % of that
     assert np.max(np.abs(np.diff(slope))) < 0.07
     assert "averaged over 10 mm" in cleat.describe()
+
+
+def _box_mean(road: Road, x: float, width: float, kinks: np.ndarray) -> float:
+    """Mean height over [x - w/2, x + w/2] by adaptive quadrature split at the kinks."""
+    from scipy.integrate import quad
+
+    low, high = x - 0.5 * width, x + 0.5 * width
+    inside = [float(k) for k in kinks if low < k < high]
+    total = quad(lambda s: float(road.height(s)), low, high, points=inside or None, limit=200)
+    return float(total[0]) / width
+
+
+@pytest.mark.parametrize(
+    "road",
+    [
+        TextureRoad(length=2.0, seed=4),
+        ISO8608Road(road_class="C", length=3.0, seed=1, dx=0.01),
+        SampledRoad(np.array([0.0, 0.1, 0.25, 0.3]), np.array([0.0, 0.01, -0.005, 0.002])),
+        CRGRoad(LDFI),
+    ],
+    ids=["texture", "iso8608", "sampled", "crg"],
+)
+def test_roads_linear_between_samples_are_averaged_exactly(road: Road) -> None:
+    from tiremodels.road import AveragedRoad, ExactlyAveraged
+
+    assert isinstance(road, ExactlyAveraged)
+    if isinstance(road, SampledRoad):
+        kinks, x = road.x, np.array([-0.2, -0.01, 0.0, 0.05, 0.2, 0.29, 0.31, 0.5])
+    elif isinstance(road, CRGRoad):
+        kinks = road._data.u - road.u_start
+        x = np.linspace(-0.5, road.x_range[1] + 0.5, 9)
+    else:  # periodic: before the start, inside, across the period and beyond
+        assert isinstance(road, TextureRoad | ISO8608Road)
+        length, samples = float(road.length), road._heights.size
+        kinks = length / (samples - 1) * np.arange(-200, 3 * samples)
+        x = np.array([-0.31, 0.0, 0.4567, length - 0.005, length, 2.3 * length])
+    width = 0.0222
+    averaged = AveragedRoad(road, width)
+    expected = [_box_mean(road, float(value), width, kinks) for value in x]
+    low, high = (min(max(end, -1.0), 10.0) for end in road.x_range)
+    scale = float(np.max(np.abs(road.height(np.linspace(low, high, 999)))))
+    np.testing.assert_allclose(averaged.height(x), expected, rtol=0, atol=1e-12 * scale)
+    assert averaged.height(0.1).shape == () and averaged.height(np.ones((2, 3))).shape == (2, 3)
+
+
+def test_the_exact_average_has_no_slope_jumps_where_the_gauss_rule_has() -> None:
+    from tiremodels.road import AveragedRoad
+
+    # a run's texture (2 mm samples) averaged over twice the travel of a 2000 Hz step at
+    # 80 km/h: ten samples in the width
+    texture = TextureRoad(length=40.0, seed=3)
+    width, x = 0.0222, np.linspace(2.0, 2.5, 20001)  # 25 um apart
+    step = 1e-6
+
+    def slope_changes(height: Callable[[np.ndarray], np.ndarray]) -> float:
+        slope = (height(x + step) - height(x - step)) / (2 * step)
+        return float(np.max(np.abs(np.diff(slope))))
+
+    class Kinked:  # the same profile without its exact average: the 24-point Gauss rule
+        height = texture.height
+        x_range = texture.x_range
+        describe = texture.describe
+
+    exact = AveragedRoad(texture, width)
+    gauss = AveragedRoad(Kinked(), width)
+    # measured: 0.0010 (exact; the curvature is bounded) against 0.058 (Gauss) for a slope
+    # of 0.05 rms
+    assert slope_changes(exact.height) < 0.003
+    assert slope_changes(gauss.height) > 0.02
+    np.testing.assert_allclose(gauss.height(x), exact.height(x), atol=2e-5)
 
 
 def test_high_pass_removes_long_waves_and_keeps_short_ones() -> None:

@@ -40,6 +40,7 @@ __all__ = [
     "THIRD_OCTAVE_BANDWIDTH",
     "AveragedRoad",
     "CRGRoad",
+    "ExactlyAveraged",
     "FlatRoad",
     "ISO8608Road",
     "RectangularCleat",
@@ -86,6 +87,15 @@ class Road(Protocol):
 
     def describe(self) -> str:
         """One-line description for titles and logs."""
+        ...
+
+
+@runtime_checkable
+class ExactlyAveraged(Protocol):
+    """A road that gives its exact moving average (profiles linear between samples)."""
+
+    def average(self, x: ArrayLike, width: float) -> NDArray[np.float64]:
+        """Mean height [m] over ``[x - width / 2, x + width / 2]``; same shape as ``x``."""
         ...
 
 
@@ -444,6 +454,17 @@ class SampledRoad(_Plottable):
         xs = _as_float_array(x)
         return np.interp(xs, self.x, self.z)
 
+    def average(self, x: ArrayLike, width: float) -> NDArray[np.float64]:
+        """Exact mean height [m] over ``[x - width / 2, x + width / 2]`` (``x`` [m], ``width`` [m]).
+
+        The profile is linear between its samples, so the mean is the difference of its
+        piecewise-quadratic antiderivative over the width: :class:`AveragedRoad` uses it.
+        """
+        integrals = _cached(self, "_integrals", lambda: _trapezoid_integrals(self.x, self.z))
+        return _moving_average(
+            lambda at: _interpolant_integral(self.x, self.z, integrals, at), x, width
+        )
+
     @property
     def x_range(self) -> tuple[float, float]:
         """``(x[0], x[-1])`` [m]."""
@@ -645,6 +666,78 @@ def _periodic_interpolation(
     return result
 
 
+def _trapezoid_integrals(x: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``int_{x_0}^{x_i} h ds`` [m^2] at every sample of the linear interpolant of ``(x, z)``."""
+    return _read_only(np.concatenate([[0.0], np.cumsum(0.5 * np.diff(x) * (z[1:] + z[:-1]))]))
+
+
+def _periodic_integral(
+    grid_heights: NDArray[np.float64],
+    integrals: NDArray[np.float64],
+    length: float,
+    x: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """``int_0^x h ds`` [m^2] of the periodic profile linear between its grid heights.
+
+    ``integrals`` are :func:`_trapezoid_integrals` of one period; whole periods add
+    ``integrals[-1]`` each.
+    """
+    sample_count = grid_heights.size - 1
+    spacing = length / sample_count
+    periods = np.floor(x / length)
+    position = (x - periods * length) / spacing
+    lower = np.minimum(np.maximum(np.floor(position).astype(np.intp), 0), sample_count - 1)
+    fraction = position - lower
+    low = grid_heights[lower]
+    within = spacing * fraction * (low + 0.5 * fraction * (grid_heights[lower + 1] - low))
+    result: NDArray[np.float64] = periods * integrals[-1] + integrals[lower] + within
+    return result
+
+
+def _interpolant_integral(
+    xp: NDArray[np.float64],
+    zp: NDArray[np.float64],
+    integrals: NDArray[np.float64],
+    x: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """``int_{xp_0}^x h ds`` [m^2] of ``np.interp(x, xp, zp)`` (end heights held outside)."""
+    inside = np.clip(x, xp[0], xp[-1])
+    lower = np.clip(np.searchsorted(xp, inside, side="right") - 1, 0, xp.size - 2)
+    run = inside - xp[lower]
+    slope = (zp[lower + 1] - zp[lower]) / (xp[lower + 1] - xp[lower])
+    result: NDArray[np.float64] = (
+        integrals[lower]
+        + run * (zp[lower] + 0.5 * slope * run)
+        + (x - inside) * np.interp(x, xp, zp)
+    )
+    return result
+
+
+def _cached(instance: object, name: str, build: Callable[[], NDArray[np.float64]]) -> Any:
+    """``instance.<name>``, built once and kept on the (frozen) instance."""
+    value = instance.__dict__.get(name)
+    if value is None:
+        value = build()
+        object.__setattr__(instance, name, value)
+    return value
+
+
+def _periodic_grid_integrals(grid_heights: NDArray[np.float64], length: float) -> Any:
+    spacing = length / (grid_heights.size - 1)
+    stations = spacing * np.arange(grid_heights.size, dtype=np.float64)
+    return _trapezoid_integrals(stations, grid_heights)
+
+
+def _moving_average(
+    integral: Callable[[NDArray[np.float64]], NDArray[np.float64]], x: ArrayLike, width: float
+) -> NDArray[np.float64]:
+    """``(P(x + w/2) - P(x - w/2)) / w`` [m] from the antiderivative ``P`` [m^2]."""
+    xs = _as_float_array(x)
+    half = 0.5 * width
+    result: NDArray[np.float64] = (integral(xs + half) - integral(xs - half)) / width
+    return result
+
+
 def _sample_count(length: float, dx: float) -> int:
     count = round(length / dx)
     _require(count >= 8, f"length / dx = {length / dx:g} must be >= 8 samples")
@@ -753,6 +846,19 @@ class ISO8608Road(_Plottable):
     def height(self, x: ArrayLike) -> NDArray[np.float64]:
         """Height [m] at ``x`` [m] (periodic with period ``length``)."""
         return _periodic_interpolation(self._heights, self.length, x)
+
+    def average(self, x: ArrayLike, width: float) -> NDArray[np.float64]:
+        """Exact mean height [m] over ``[x - width / 2, x + width / 2]`` (``x`` [m], ``width`` [m]).
+
+        The profile is linear between its samples, so the mean is the difference of its
+        piecewise-quadratic antiderivative over the width: :class:`AveragedRoad` uses it.
+        """
+        integrals = _cached(
+            self, "_integrals", lambda: _periodic_grid_integrals(self._heights, self.length)
+        )
+        return _moving_average(
+            lambda at: _periodic_integral(self._heights, integrals, self.length, at), x, width
+        )
 
     @property
     def x_range(self) -> tuple[float, float]:
@@ -893,6 +999,19 @@ class TextureRoad(_Plottable):
         """Height [m] at ``x`` [m] (periodic with period ``length``)."""
         return _periodic_interpolation(self._heights, self.length, x)
 
+    def average(self, x: ArrayLike, width: float) -> NDArray[np.float64]:
+        """Exact mean height [m] over ``[x - width / 2, x + width / 2]`` (``x`` [m], ``width`` [m]).
+
+        The profile is linear between its samples, so the mean is the difference of its
+        piecewise-quadratic antiderivative over the width: :class:`AveragedRoad` uses it.
+        """
+        integrals = _cached(
+            self, "_integrals", lambda: _periodic_grid_integrals(self._heights, self.length)
+        )
+        return _moving_average(
+            lambda at: _periodic_integral(self._heights, integrals, self.length, at), x, width
+        )
+
     @property
     def x_range(self) -> tuple[float, float]:
         """``(0, length)`` [m]; the profile repeats outside."""
@@ -1017,6 +1136,20 @@ class CRGRoad(_Plottable):
             return np.interp(xs, self._data.u - self.u_start, self._profile)
         return self._surface_height(xs, _as_float_array(y))
 
+    def average(self, x: ArrayLike, width: float) -> NDArray[np.float64]:
+        """Exact mean height [m] over ``[x - width / 2, x + width / 2]`` (``x`` [m], ``width`` [m]).
+
+        The profile is linear between its samples, so the mean is the difference of its
+        piecewise-quadratic antiderivative over the width: :class:`AveragedRoad` uses it.
+        """
+        stations = _cached(self, "_stations", lambda: _read_only(self._data.u - self.u_start))
+        integrals = _cached(
+            self, "_integrals", lambda: _trapezoid_integrals(stations, self._profile)
+        )
+        return _moving_average(
+            lambda at: _interpolant_integral(stations, self._profile, integrals, at), x, width
+        )
+
     def _surface_height(
         self, xs: NDArray[np.float64], ys: NDArray[np.float64]
     ) -> NDArray[np.float64]:
@@ -1123,9 +1256,13 @@ class AveragedRoad(_Plottable):
     A contact discretised with nodes a distance ``d`` apart cannot resolve road features shorter
     than ``d``; averaging over about that length removes the slope jumps of cleat edges and
     sampled profiles (the exact average of a kinked profile has a continuous slope), which
-    penalty contact with slope and curvature terms needs. The average is taken with a 24-point
-    Gauss-Legendre rule, so a kink of the road leaves slope jumps of at most 6.4 % of its own
-    (the largest weight) as it passes the quadrature points. Wavelengths ``lambda`` are
+    penalty contact with slope and curvature terms needs. Roads linear between samples
+    (:class:`SampledRoad`, :class:`ISO8608Road`, :class:`TextureRoad`, :class:`CRGRoad`: the
+    :class:`ExactlyAveraged` ones) give the exact average from their antiderivative; its slope
+    is continuous. Other roads are averaged with a 24-point Gauss-Legendre rule, so a kink of
+    the road leaves slope jumps of at most 6.4 % of its own (the largest weight) as it passes
+    the quadrature points; on a sampled profile with ten samples in the width, those jumps are
+    as large as the slope itself (``docs/theory/roads.md``). Wavelengths ``lambda`` are
     attenuated by ``sinc(w / lambda)``, 1 - (pi w / lambda)^2 / 6 for long ones.
 
     Parameters
@@ -1141,10 +1278,16 @@ class AveragedRoad(_Plottable):
 
     def __post_init__(self) -> None:
         require_positive("width", self.width, "m")
+        # decided once: the check of a runtime protocol costs more than a lookup
+        exact = self.road.average if isinstance(self.road, ExactlyAveraged) else None
+        object.__setattr__(self, "_exact", exact)
 
     def height(self, x: ArrayLike) -> NDArray[np.float64]:
-        """Averaged height [m] at ``x`` [m]."""
+        """Averaged height [m] at ``x`` [m]: exact for :class:`ExactlyAveraged` roads."""
         s = _as_float_array(x)
+        exact = self.__dict__["_exact"]
+        if exact is not None:
+            return np.asarray(exact(s, self.width), dtype=np.float64)
         samples = s[..., None] + self.width * _AVERAGE_POINTS
         heights = np.asarray(self.road.height(samples), dtype=np.float64)
         result: NDArray[np.float64] = heights @ _AVERAGE_WEIGHTS

@@ -927,13 +927,18 @@ class TireSystem(SteadyStates):
         (:class:`~tiremodels.road.AveragedRoad`): features shorter than the spacing cannot be
         resolved, and the average has the continuous slope the contact tangent needs. A road
         run passes ``averaging`` = twice the road travel per time step: road content the time
-        step cannot resolve is filtered out the same way (above ``1 / (2 h)`` Hz). A reduced
-        model passes its own ``inflated_radius`` [m] (default: this system's).
+        step cannot resolve is filtered out the same way (above ``1 / (2 h)`` Hz). A run's
+        :class:`LeadInRoad` keeps its flat part and taper and averages the road behind them.
+        A reduced model passes its own ``inflated_radius`` [m] (default: this system's).
         """
         radius = self.inflated_radius() if inflated_radius is None else inflated_radius
         offset = -radius - reference_height + deflection
         width = max(self.road_averaging, 0.0 if averaging is None else averaging)
-        seen = road if isinstance(road, FlatRoad) else AveragedRoad(road, width)
+        seen: Any = road if isinstance(road, FlatRoad) else AveragedRoad(road, width)
+        if isinstance(road, LeadInRoad):
+            # the lead-in's flat part and its taper (0.1 m or more) are smooth already; the
+            # road behind it is averaged, exactly when it is linear between samples
+            seen = dataclasses.replace(road, road=AveragedRoad(road.road, width))
         return RoadContact(
             road=seen,
             nodes=self.contact_nodes,
