@@ -733,8 +733,12 @@ def _moving_average(
 ) -> NDArray[np.float64]:
     """``(P(x + w/2) - P(x - w/2)) / w`` [m] from the antiderivative ``P`` [m^2]."""
     xs = _as_float_array(x)
+    flat = xs.ravel()
     half = 0.5 * width
-    result: NDArray[np.float64] = (integral(xs + half) - integral(xs - half)) / width
+    ends = integral(np.concatenate([flat + half, flat - half]))  # one lookup for both ends
+    result: NDArray[np.float64] = ((ends[: flat.size] - ends[flat.size :]) / width).reshape(
+        xs.shape
+    )
     return result
 
 
