@@ -728,6 +728,16 @@ def _periodic_grid_integrals(grid_heights: NDArray[np.float64], length: float) -
     return _trapezoid_integrals(stations, grid_heights)
 
 
+def _periodic_average(
+    road: object, grid_heights: NDArray[np.float64], length: float, x: ArrayLike, width: float
+) -> NDArray[np.float64]:
+    """Exact moving average [m] of a periodic grid road (its integrals cached on ``road``)."""
+    integrals = _cached(road, "_integrals", lambda: _periodic_grid_integrals(grid_heights, length))
+    return _moving_average(
+        lambda at: _periodic_integral(grid_heights, integrals, length, at), x, width
+    )
+
+
 def _moving_average(
     integral: Callable[[NDArray[np.float64]], NDArray[np.float64]], x: ArrayLike, width: float
 ) -> NDArray[np.float64]:
@@ -857,12 +867,7 @@ class ISO8608Road(_Plottable):
         The profile is linear between its samples, so the mean is the difference of its
         piecewise-quadratic antiderivative over the width: :class:`AveragedRoad` uses it.
         """
-        integrals = _cached(
-            self, "_integrals", lambda: _periodic_grid_integrals(self._heights, self.length)
-        )
-        return _moving_average(
-            lambda at: _periodic_integral(self._heights, integrals, self.length, at), x, width
-        )
+        return _periodic_average(self, self._heights, self.length, x, width)
 
     @property
     def x_range(self) -> tuple[float, float]:
@@ -1009,12 +1014,7 @@ class TextureRoad(_Plottable):
         The profile is linear between its samples, so the mean is the difference of its
         piecewise-quadratic antiderivative over the width: :class:`AveragedRoad` uses it.
         """
-        integrals = _cached(
-            self, "_integrals", lambda: _periodic_grid_integrals(self._heights, self.length)
-        )
-        return _moving_average(
-            lambda at: _periodic_integral(self._heights, integrals, self.length, at), x, width
-        )
+        return _periodic_average(self, self._heights, self.length, x, width)
 
     @property
     def x_range(self) -> tuple[float, float]:
@@ -1266,7 +1266,7 @@ class AveragedRoad(_Plottable):
     is continuous. Other roads are averaged with a 24-point Gauss-Legendre rule, so a kink of
     the road leaves slope jumps of at most 6.4 % of its own (the largest weight) as it passes
     the quadrature points; on a sampled profile with ten samples in the width, those jumps are
-    as large as the slope itself (``docs/theory/roads.md``). Wavelengths ``lambda`` are
+    as large as the slope itself (``docs/theory/fe.md``, section 6). Wavelengths ``lambda`` are
     attenuated by ``sinc(w / lambda)``, 1 - (pi w / lambda)^2 / 6 for long ones.
 
     Parameters

@@ -343,7 +343,8 @@ def newton(
     ----------
     system : callable
         ``r, K = system(u)``: residual (n,) in N and tangent ``dr/du`` (n, n) in N/m, sparse or
-        dense, at the unknowns ``u`` (n,) in m.
+        dense (or an :class:`~tiremodels.fe.lowrank.UpdatedMatrix`, solved by the Woodbury
+        identity), at the unknowns ``u`` (n,) in m.
     start : array_like, shape (n,)
         Initial guess (m); its values at the ``fixed`` dofs are kept.
     tolerance : float, optional
@@ -1121,7 +1122,10 @@ def integrate(
         ``f, K_u, K_v = state_force(u, v, t)``: a force on the residual side that depends on
         the state and the time (N), e.g. contact with a road moving through the mesh and
         friction, with its tangents (N/m, N s/m; ``K_v`` may be None). It is evaluated at the
-        alpha-weighted state ``(u, v)_{n+1-alpha_f}`` and time, like ``f_int``.
+        alpha-weighted state ``(u, v)_{n+1-alpha_f}`` and time, like ``f_int``. Tangents given
+        as :class:`~tiremodels.fe.lowrank.LowRankTangent` s (on one ``columns`` array) keep
+        their factors: with a dense, unchanged rest of the step matrix, each Newton step is
+        solved by the Woodbury identity with that rest's kept LU factors.
     max_cutbacks : int, optional
         When a step fails, split it into two halves and retry, at most this many times in a
         row (0: fail at once). The output times stay as given.

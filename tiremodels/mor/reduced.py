@@ -712,7 +712,9 @@ class ReducedSystem(SteadyStates):
         time: float,
         *,
         factored: bool = False,
-    ) -> tuple[FloatArray, Any, Any, FloatArray]:
+    ) -> tuple[
+        FloatArray, FloatArray | LowRankTangent, FloatArray | LowRankTangent | None, FloatArray
+    ]:
         """Reduced vertical-gap contact without sparse matrices (the road-run hot path).
 
         Projects the per-node terms of :meth:`~tiremodels.fe.contact.RoadContact.vertical_terms`
@@ -747,7 +749,7 @@ class ReducedSystem(SteadyStates):
                 terms.k_zx[on, None] * Vx + terms.k_zz[on, None] * Vz,
             ]
         )
-        velocity_tangent: Any = None
+        velocity_tangent: FloatArray | LowRankTangent | None = None
         damped: FloatArray | None = None
         if terms.slip_damping is not None:
             damped = terms.slip_damping[on, None] * Vx
@@ -757,11 +759,11 @@ class ReducedSystem(SteadyStates):
                 )
         if factored:
             selected = np.concatenate([on, on + n_window])
-            tangent: Any = LowRankTangent(self._window_columns, selected, blocks)
+            factors = LowRankTangent(self._window_columns, selected, blocks)
             if damped is not None:  # on the x rows: the z rows of the right factor are zero
                 right = np.concatenate([damped, np.zeros_like(damped)])
                 velocity_tangent = LowRankTangent(self._window_columns, selected, right)
-            return force, tangent, velocity_tangent, terms.normal
+            return force, factors, velocity_tangent, terms.normal
         if damped is not None:
             velocity_tangent = Vx.T @ damped
         tangent = stacked.T @ blocks
@@ -855,6 +857,7 @@ class ReducedSystem(SteadyStates):
                     force, contact_tangent, _, _ = self.vertical_contact(
                         contact, stiffness, q, zero, omega, 0.0
                     )
+                    assert isinstance(contact_tangent, np.ndarray)  # not factored
                 else:
                     _, force, contact_tangent, _ = self.contact_forces(contact, q, zero, omega, 0.0)
                 residual = residual + force
