@@ -14,7 +14,8 @@ For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study m
    reduced model runs twice: as shipped (compiled kernels for the residual, the structural
    tangent kept between Newton iterations) and with the full model's NumPy kernels and full
    Newton (``kernels="numpy", reuse_tangent=False``), which separates what the reduction
-   gains from what the solver gains;
+   gains from what the solver gains. Each run also prints its Newton iterations per step, a
+   count that the machine's load does not change;
 4. **accuracy**: vertical hub-force PSD per third-octave band 20-400 Hz (largest band error
    in dB), time-history correlation of Fz and Fx, static load-deflection at 4000 N and the
    hub-fixed modal frequencies (unloaded, below 300 Hz), reduced against full;
@@ -117,7 +118,7 @@ def main() -> None:
         road=parse_road_spec(args.road), speed=SPEED, load=LOAD, start=START,
         duration=args.duration, sample_rate=SAMPLE_RATE,
     )  # fmt: skip
-    setups, runs, series = {}, {}, {}
+    setups, runs, series, iterations = {}, {}, {}, {}
     same_kernels = ReducedFETire(full, reduction, kernels="numpy", reuse_tangent=False)
     models = (("full", full), ("reduced", reduced), ("reduced, NumPy kernels", same_kernels))
     for name, model in models:
@@ -125,9 +126,13 @@ def main() -> None:
         model.system.free_rolling(LOAD, SPEED)
         setups[name] = time.perf_counter() - clock
         clock = time.perf_counter()
-        series[name] = cast(RoadRunResult, model.run(rig)).timeseries
+        result = cast(RoadRunResult, model.run(rig))
         runs[name] = time.perf_counter() - clock
-        print(f"{name}: set-up {setups[name]:.2f} s, run {runs[name]:.2f} s")
+        series[name] = result.timeseries
+        # Newton iterations per recorded step: the count, unlike the wall time, is noise-free
+        iterations[name] = result.info["newton_iterations"] / max(len(result.timeseries) - 1, 1)
+        print(f"{name}: set-up {setups[name]:.2f} s, run {runs[name]:.2f} s, "
+              f"{iterations[name]:.2f} Newton iterations per step")  # fmt: skip
     speedup = runs["full"] / runs["reduced"]
     same_speedup = runs["full"] / runs["reduced, NumPy kernels"]
     with_setup = (runs["full"] + setups["full"]) / (runs["reduced"] + setups["reduced"])
@@ -175,6 +180,7 @@ def main() -> None:
                     "mesh": args.mesh, "dofs": [n_full, n_reduced],
                     "elements": [elements, evaluated], "offline": offline,
                     "setup": setups, "run": runs, "speedup": speedup,
+                    "newton_iterations_per_step": iterations,
                     "speedup_numpy_kernels_full_newton": same_speedup,
                     "shipped_vs_numpy_correlation": agreement,
                     "break_even": break_even, "band_error_dB": band_error,
