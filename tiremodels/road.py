@@ -708,7 +708,7 @@ def _interpolant_integral(
     result: NDArray[np.float64] = (
         integrals[lower]
         + run * (zp[lower] + 0.5 * slope * run)
-        + (x - inside) * np.interp(x, xp, zp)
+        + (x - inside) * np.where(x < xp[0], zp[0], zp[-1])  # the held end heights
     )
     return result
 

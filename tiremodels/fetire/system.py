@@ -934,11 +934,15 @@ class TireSystem(SteadyStates):
         radius = self.inflated_radius() if inflated_radius is None else inflated_radius
         offset = -radius - reference_height + deflection
         width = max(self.road_averaging, 0.0 if averaging is None else averaging)
-        seen: Any = road if isinstance(road, FlatRoad) else AveragedRoad(road, width)
-        if isinstance(road, LeadInRoad):
+        seen: Any
+        if isinstance(road, FlatRoad):
+            seen = road
+        elif isinstance(road, LeadInRoad):
             # the lead-in's flat part and its taper (0.1 m or more) are smooth already; the
             # road behind it is averaged, exactly when it is linear between samples
             seen = dataclasses.replace(road, road=AveragedRoad(road.road, width))
+        else:
+            seen = AveragedRoad(road, width)
         return RoadContact(
             road=seen,
             nodes=self.contact_nodes,

@@ -739,7 +739,8 @@ class ReducedSystem(SteadyStates):
         terms = contact.vertical_terms(current, time, stiffness, velocity)
         # nodes off the road carry no force and no tangent: project the touching ones only
         on = np.flatnonzero((terms.normal != 0.0) | (terms.k_zz != 0.0))
-        stacked = self._window_V[np.concatenate([on, on + n_window])]  # (2 n_on, k): x, z rows
+        rows = np.concatenate([on, on + n_window])  # the touching nodes' x rows, then z rows
+        stacked = self._window_V[rows]  # (2 n_on, k)
         Vx, Vz = stacked[: on.size], stacked[on.size :]
         force = stacked.T @ np.concatenate([terms.r_x[on], terms.r_z[on]])
         # sum_i V_i^T k_i V_i as one product: [Vx; Vz]^T [k_xx Vx + k_xz Vz; k_zx Vx + k_zz Vz]
@@ -758,11 +759,10 @@ class ReducedSystem(SteadyStates):
                     terms.slip_damping[on, None] * self._window_convective[on]
                 )
         if factored:
-            selected = np.concatenate([on, on + n_window])
-            factors = LowRankTangent(self._window_columns, selected, blocks)
+            factors = LowRankTangent(self._window_columns, rows, blocks)
             if damped is not None:  # on the x rows: the z rows of the right factor are zero
                 right = np.concatenate([damped, np.zeros_like(damped)])
-                velocity_tangent = LowRankTangent(self._window_columns, selected, right)
+                velocity_tangent = LowRankTangent(self._window_columns, rows, right)
             return force, factors, velocity_tangent, terms.normal
         if damped is not None:
             velocity_tangent = Vx.T @ damped
