@@ -20,7 +20,15 @@ For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study m
    in dB), time-history correlation of Fz and Fx, static load-deflection at 4000 N and the
    hub-fixed modal frequencies (unloaded, below 300 Hz), reduced against full;
 5. **break-even**: the number of runs after which offline + reduced runs cost less than full
-   runs, ``offline / (t_full - t_reduced)``.
+   runs, ``offline / (t_full - t_reduced)``;
+6. **ceiling**: the reduced residual evaluations of each reduced run are counted, and the
+   compiled kernel of the sampled elements is timed alone (the C function, no Python around
+   it), with the two basis products every evaluation needs (``V_s q`` at the used dofs and
+   ``V_s^T f``), and with those products in single precision. The fewer evaluations times that
+   time is what even a reduced step with no other cost (contact, solve, Python) would spend;
+   ``t_full`` over it is the largest speed-up this reduction can give with this integrator and
+   Newton tolerance (generous: the run with fewest evaluations computes element tangents as
+   well, which the kernel timed here does not).
 
 The machines are shared and noisy: only the ratios mean anything.
 
@@ -35,15 +43,16 @@ import json
 import math
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
 from tiremodels.data import tire_file
 from tiremodels.fetire import FETire
 from tiremodels.mor import ReducedFETire, ReductionSettings, SnapshotPlan, train_reduction
-from tiremodels.mor.reduced import Reduction
+from tiremodels.mor.reduced import ProjectedForces, Reduction
 from tiremodels.rigs import Modal, ModalResult, RoadRun, RoadRunResult, StaticLoad, StaticLoadResult
 from tiremodels.road import parse_road_spec
 from tiremodels.signals import band_levels, correlation, power_spectral_density
@@ -69,6 +78,59 @@ def _reduction(args: argparse.Namespace, full: FETire) -> Reduction:
         basis_tolerance=args.basis_tolerance, sampling_tolerance=args.sampling_tolerance
     )
     return train_reduction(full, plan, folder, settings, progress=True)
+
+
+class _CountedForces:
+    """The reduced structural force with its evaluations counted (residual with or without
+    tangent: at least one compiled kernel call each)."""
+
+    def __init__(self, forces: ProjectedForces) -> None:
+        self.forces = forces
+        self.evaluations = 0
+
+    def __call__(self, q: np.ndarray, **options: Any) -> tuple[np.ndarray, np.ndarray]:
+        self.evaluations += 1
+        return self.forces(q, **options)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.forces, name)
+
+
+def _per_call(function: Callable[[], object], calls: int = 400, repeats: int = 7) -> float:
+    """Smallest mean wall time of ``calls`` calls over ``repeats`` repeats [s]."""
+    best = math.inf
+    for _ in range(repeats):
+        clock = time.perf_counter()
+        for _ in range(calls):
+            function()
+        best = min(best, (time.perf_counter() - clock) / calls)
+    return best
+
+
+def _kernel_times(forces: ProjectedForces, q: np.ndarray) -> tuple[float, float, float]:
+    """Per-evaluation time of the sampled elements' compiled C function alone, with the two
+    basis products around it, and with those products in single precision [s]."""
+    forces(q, tangent=False)  # builds the compiled part
+    fast = forces._fast
+    assert fast is not None
+    kernels = fast.kernels
+    np.copyto(kernels._u, (fast.reference + fast.basis @ q)[fast.unique_of_row])
+    alone = _per_call(kernels._evaluate)
+
+    def products(basis: np.ndarray, reference: np.ndarray, coordinates: np.ndarray) -> None:
+        np.copyto(kernels._u, (reference + basis @ coordinates)[fast.unique_of_row])
+        kernels._evaluate()
+        basis.T @ np.bincount(fast.unique_of_row, kernels._residual, reference.size).astype(
+            basis.dtype
+        )
+
+    single = (fast.basis.astype(np.float32), fast.reference.astype(np.float32))
+    q_single = q.astype(np.float32)
+    return (
+        alone,
+        _per_call(lambda: products(fast.basis, fast.reference, q)),
+        _per_call(lambda: products(*single, q_single)),
+    )
 
 
 def _band_errors(full: np.ndarray, reduced: np.ndarray) -> tuple[float, float]:
@@ -121,18 +183,28 @@ def main() -> None:
     setups, runs, series, iterations = {}, {}, {}, {}
     same_kernels = ReducedFETire(full, reduction, kernels="numpy", reuse_tangent=False)
     models = (("full", full), ("reduced", reduced), ("reduced, NumPy kernels", same_kernels))
+    counted: dict[str, _CountedForces] = {}
+    run_evaluations: dict[str, int] = {}
     for name, model in models:
         clock = time.perf_counter()
         model.system.free_rolling(LOAD, SPEED)
         setups[name] = time.perf_counter() - clock
+        if isinstance(model, ReducedFETire):
+            counted[name] = _CountedForces(model.system.forces)
+            model.system.forces = cast(ProjectedForces, counted[name])
         clock = time.perf_counter()
         result = cast(RoadRunResult, model.run(rig))
         runs[name] = time.perf_counter() - clock
         series[name] = result.timeseries
         # Newton iterations per recorded step: the count, unlike the wall time, is noise-free
-        iterations[name] = result.info["newton_iterations"] / max(len(result.timeseries) - 1, 1)
+        steps = max(len(result.timeseries) - 1, 1)
+        iterations[name] = float(cast(int, result.info["newton_iterations"])) / steps
+        evaluations = ""
+        if name in counted:
+            run_evaluations[name] = counted[name].evaluations
+            evaluations = f", {run_evaluations[name]} residual evaluations"
         print(f"{name}: set-up {setups[name]:.2f} s, run {runs[name]:.2f} s, "
-              f"{iterations[name]:.2f} Newton iterations per step")  # fmt: skip
+              f"{iterations[name]:.2f} Newton iterations per step{evaluations}")  # fmt: skip
     speedup = runs["full"] / runs["reduced"]
     same_speedup = runs["full"] / runs["reduced, NumPy kernels"]
     with_setup = (runs["full"] + setups["full"]) / (runs["reduced"] + setups["reduced"])
@@ -141,6 +213,23 @@ def main() -> None:
     print(f"speed-up of the run: {speedup:.1f}x ({with_setup:.1f}x with the set-up); "
           f"with the NumPy kernels and full Newton: {same_speedup:.1f}x; "
           f"break-even after {break_even} runs of {args.duration:g} s")  # fmt: skip
+    fewest = min(run_evaluations.values())
+    kernel, with_products, with_single = _kernel_times(
+        counted["reduced"].forces, reduced.system._q(reduced.system.free_rolling(LOAD, SPEED))
+    )
+    ceilings = {
+        label: runs["full"] / (fewest * seconds)
+        for label, seconds in (
+            ("kernel", kernel), ("products", with_products), ("single", with_single),
+        )
+    }  # fmt: skip
+    print(f"ceiling over the {fewest} residual evaluations of the run with fewest: the sampled "
+          f"elements' compiled kernel alone {1e6 * kernel:.0f} us per evaluation "
+          f"({ceilings['kernel']:.0f}x), with the two basis products {1e6 * with_products:.0f} "
+          f"us ({ceilings['products']:.0f}x), those in single precision "
+          f"{1e6 * with_single:.0f} us ({ceilings['single']:.0f}x): no reduced step with these "
+          f"elements and this integrator, with no contact, solve or Python at all, beats "
+          f"that")  # fmt: skip
     same = series["reduced, NumPy kernels"]
     agreement = {c: correlation(same["t"], same[c], series["reduced"]["t"], series["reduced"][c])
                  for c in ("Fz", "Fx")}  # fmt: skip
@@ -183,7 +272,11 @@ def main() -> None:
                     "newton_iterations_per_step": iterations,
                     "speedup_numpy_kernels_full_newton": same_speedup,
                     "shipped_vs_numpy_correlation": agreement,
-                    "break_even": break_even, "band_error_dB": band_error,
+                    "break_even": break_even, "residual_evaluations": run_evaluations,
+                    "kernel_time": kernel, "kernel_time_with_products": with_products,
+                    "kernel_time_with_single_precision_products": with_single,
+                    "speedup_ceiling": ceilings,
+                    "band_error_dB": band_error,
                     "correlation": corr, "static_deflection_error": deflection_error,
                     "static_stiffness_error": stiffness_error, "modal_error": modal_error,
                 },
