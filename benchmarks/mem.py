@@ -34,6 +34,7 @@ The machines are shared and noisy: only the ratios mean anything.
 
     python benchmarks/mem.py [--mesh coarse|medium|fine] [--duration S] [--count N]
                              [--basis-tolerance T] [--sampling-tolerance T] [--folder DIR]
+                             [--json FILE] [--figure PNG]
 """
 
 from __future__ import annotations
@@ -48,6 +49,8 @@ from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
 from tiremodels.data import tire_file
 from tiremodels.fetire import FETire
@@ -133,16 +136,71 @@ def _kernel_times(forces: ProjectedForces, q: np.ndarray) -> tuple[float, float,
     )
 
 
+def _band_table(signal: np.ndarray) -> pd.DataFrame:
+    """Third-octave band levels 20-400 Hz of one force history (one segment, its length)."""
+    psd = power_spectral_density(signal, SAMPLE_RATE, segment_length=signal.size)
+    return band_levels(psd, 20.0, 400.0)
+
+
 def _band_errors(full: np.ndarray, reduced: np.ndarray) -> tuple[float, float]:
     """Largest |dB| difference of third-octave band levels 20-400 Hz, and its band centre."""
-    n = full.size
-    levels = [
-        band_levels(power_spectral_density(x, SAMPLE_RATE, segment_length=n), 20.0, 400.0)
-        for x in (full, reduced)
-    ]
+    levels = [_band_table(x) for x in (full, reduced)]
     difference = np.abs(levels[1]["level_dB"].to_numpy() - levels[0]["level_dB"].to_numpy())
     worst = int(np.argmax(difference))
     return float(difference[worst]), float(levels[0]["nominal_Hz"].iloc[worst])
+
+
+def _figure(
+    title: str,
+    series: dict[str, pd.DataFrame],
+    runs: dict[str, float],
+    floors: dict[str, float],
+    path: Path,
+) -> None:
+    """Full against reduced on the run, and where the reduced run's time goes, as one PNG."""
+    full, reduced = series["full"], series["reduced"]
+    figure = Figure(figsize=(9.0, 10.0), layout="constrained")
+    history, bands, errors, times = figure.subplots(4, 1, height_ratios=(1.0, 1.0, 0.7, 0.9))
+    history.plot(full["t"], full["Fz"], label="full", color="C0")
+    history.plot(reduced["t"], reduced["Fz"], label="reduced", color="C1", ls="--")
+    history.set_xlabel("time [s]")
+    history.set_ylabel("axle Fz [N]")
+    history.legend(loc="upper right")
+    levels = {name: _band_table(table["Fz"].to_numpy()) for name, table in series.items()}
+    centres = levels["full"]["nominal_Hz"].to_numpy()
+    positions = np.arange(centres.size)
+    for name, marker in (("full", "o"), ("reduced", "x")):
+        bands.plot(positions, levels[name]["level_dB"], marker=marker, label=name)
+    bands.set_ylabel("Fz band level [dB re 1 N]")
+    bands.legend(loc="upper right")
+    difference = levels["reduced"]["level_dB"].to_numpy() - levels["full"]["level_dB"].to_numpy()
+    errors.bar(positions, difference, color="C1")
+    for bound in (-1.0, 1.0):
+        errors.axhline(bound, color="C3", ls=":", lw=1.0)
+    errors.set_ylabel("reduced - full [dB]")
+    limit = max(1.5, 1.2 * float(np.max(np.abs(difference))))
+    errors.set_ylim(-limit, limit)
+    for ax in (bands, errors):
+        ax.set_xticks(positions, [f"{c:g}" for c in centres], fontsize=7)
+        ax.set_xlabel("third-octave band [Hz]")
+    labels = ["full", "reduced\n(shipped)", "kernel +\nproducts only", "kernel only"]
+    values = [runs["full"], runs["reduced"], floors["products"], floors["kernel"]]
+    times.barh(labels, values, color=["C0", "C1", "0.6", "0.75"])
+    times.axvline(runs["full"] / 100.0, color="C3", ls=":", lw=1.2, label="full / 100: the target")
+    for row, value in enumerate(values):
+        times.text(value * 1.1, row, f"{value:.2f} s ({runs['full'] / value:.0f}x)", va="center",
+                   fontsize=8)  # fmt: skip
+    times.set_xscale("log")
+    times.set_xlim(min(values) / 3.0, runs["full"] * 4.0)
+    times.invert_yaxis()
+    times.set_xlabel("wall time of the run [s] (log); bars 3 and 4: the ceiling, no contact, "
+                     "solve or Python")  # fmt: skip
+    times.legend(loc="lower right")
+    for ax in (history, bands, errors, times):
+        ax.grid(True, alpha=0.3)
+    figure.suptitle(f"{title}\ndotted: the 1 dB and 100x targets", fontsize=9)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
 
 
 def main() -> None:
@@ -156,6 +214,7 @@ def main() -> None:
     parser.add_argument("--sampling-tolerance", type=float, default=2e-3)
     parser.add_argument("--folder", default=None, help="reduction folder (reused if trained)")
     parser.add_argument("--json", default=None, help="also write the numbers to this file")
+    parser.add_argument("--figure", default=None, help="also draw the comparison to this PNG")
     args = parser.parse_args()
 
     full = FETire.from_tir(tire_file("205/55R16"), mesh=args.mesh)
@@ -261,6 +320,15 @@ def main() -> None:
     print(f"static at {LOAD:g} N: deflection {100 * deflection_error:+.3f} %, radial stiffness "
           f"{100 * stiffness_error:+.3f} %; modes below 300 Hz ({count}): largest frequency "
           f"error {100 * modal_error:.3f} %")  # fmt: skip
+
+    if args.figure:
+        floors = {"kernel": fewest * kernel, "products": fewest * with_products}
+        title = (
+            f"MEM reduced vs full FE tire, {args.mesh} mesh (benchmarks/mem.py)\n"
+            f"{args.duration:g} s of {args.road} at {3.6 * SPEED:.0f} km/h, {LOAD:g} N"
+        )
+        _figure(title, series, runs, floors, Path(args.figure))
+        print(f"figure: {args.figure}")
 
     if args.json:
         Path(args.json).write_text(
