@@ -22,17 +22,19 @@ For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study m
 5. **break-even**: the number of runs after which offline + reduced runs cost less than full
    runs, ``offline / (t_full - t_reduced)``;
 6. **ceiling**: the reduced residual evaluations of each reduced run are counted, and the
-   compiled kernel of the sampled elements is timed alone (the C function, no Python around
-   it), with the two basis products every evaluation needs (``V_s q`` at the used dofs and
-   ``V_s^T f``), and with those products in single precision. The fewer evaluations times that
-   time is what even a reduced step with no other cost (contact, solve, Python) would spend;
-   ``t_full`` over it is the largest speed-up this reduction can give with this integrator and
+   compiled kernel of the sampled elements is timed alone (one Python call per evaluation and
+   no other work), with the two basis products every evaluation needs (``V_s q`` at the used
+   dofs and ``V_s^T f``), and with those products in single precision. The fewer evaluations
+   times that time is what a reduced step with no other cost (contact, solve, time stepping)
+   would spend; ``t_full`` over it is the largest speed-up with this kernel (its backend is
+   printed: C, or CasADi's virtual machine without a compiler), this integrator and this
    Newton tolerance (generous: the run with fewest evaluations computes element tangents as
-   well, which the kernel timed here does not).
+   well, which the kernel timed here does not). It bounds a leaner step, not a faster kernel.
 
 The machines are shared and noisy: only the ratios mean anything.
 
-    python benchmarks/mem.py [--mesh coarse|medium|fine] [--duration S] [--count N]
+    python benchmarks/mem.py [--mesh coarse|medium|fine] [--duration S] [--count N] [--modes N]
+                             [--road SPEC]
                              [--basis-tolerance T] [--sampling-tolerance T] [--folder DIR]
                              [--json FILE] [--figure PNG]
 """
@@ -84,8 +86,8 @@ def _reduction(args: argparse.Namespace, full: FETire) -> Reduction:
 
 
 class _CountedForces:
-    """The reduced structural force with its evaluations counted (residual with or without
-    tangent: at least one compiled kernel call each)."""
+    """The reduced structural force with its evaluations counted (each a residual of the
+    sampled elements, with or without their tangent)."""
 
     def __init__(self, forces: ProjectedForces) -> None:
         self.forces = forces
@@ -96,6 +98,8 @@ class _CountedForces:
         return self.forces(q, **options)
 
     def __getattr__(self, name: str) -> Any:
+        if name == "forces":  # not set yet (copy, pickle): no recursion
+            raise AttributeError(name)
         return getattr(self.forces, name)
 
 
@@ -110,9 +114,10 @@ def _per_call(function: Callable[[], object], calls: int = 400, repeats: int = 7
     return best
 
 
-def _kernel_times(forces: ProjectedForces, q: np.ndarray) -> tuple[float, float, float]:
+def _kernel_times(forces: ProjectedForces, q: np.ndarray) -> tuple[float, float, float, str]:
     """Per-evaluation time of the sampled elements' compiled C function alone, with the two
-    basis products around it, and with those products in single precision [s]."""
+    basis products around it, and with those products in single precision [s]; the kernel's
+    backend."""
     forces(q, tangent=False)  # builds the compiled part
     fast = forces._fast
     assert fast is not None
@@ -123,9 +128,8 @@ def _kernel_times(forces: ProjectedForces, q: np.ndarray) -> tuple[float, float,
     def products(basis: np.ndarray, reference: np.ndarray, coordinates: np.ndarray) -> None:
         np.copyto(kernels._u, (reference + basis @ coordinates)[fast.unique_of_row])
         kernels._evaluate()
-        basis.T @ np.bincount(fast.unique_of_row, kernels._residual, reference.size).astype(
-            basis.dtype
-        )
+        gathered = np.bincount(fast.unique_of_row, kernels._residual, reference.size)
+        basis.T @ gathered.astype(basis.dtype, copy=False)
 
     single = (fast.basis.astype(np.float32), fast.reference.astype(np.float32))
     q_single = q.astype(np.float32)
@@ -133,6 +137,7 @@ def _kernel_times(forces: ProjectedForces, q: np.ndarray) -> tuple[float, float,
         alone,
         _per_call(lambda: products(fast.basis, fast.reference, q)),
         _per_call(lambda: products(*single, q_single)),
+        kernels.backend,
     )
 
 
@@ -273,7 +278,7 @@ def main() -> None:
           f"with the NumPy kernels and full Newton: {same_speedup:.1f}x; "
           f"break-even after {break_even} runs of {args.duration:g} s")  # fmt: skip
     fewest = min(run_evaluations.values())
-    kernel, with_products, with_single = _kernel_times(
+    kernel, with_products, with_single, backend = _kernel_times(
         counted["reduced"].forces, reduced.system._q(reduced.system.free_rolling(LOAD, SPEED))
     )
     ceilings = {
@@ -282,13 +287,12 @@ def main() -> None:
             ("kernel", kernel), ("products", with_products), ("single", with_single),
         )
     }  # fmt: skip
-    print(f"ceiling over the {fewest} residual evaluations of the run with fewest: the sampled "
-          f"elements' compiled kernel alone {1e6 * kernel:.0f} us per evaluation "
+    print(f"ceiling over the {fewest} residual evaluations of the run with fewest, {backend} "
+          f"kernel: the sampled elements' kernel alone {1e6 * kernel:.0f} us per evaluation "
           f"({ceilings['kernel']:.0f}x), with the two basis products {1e6 * with_products:.0f} "
           f"us ({ceilings['products']:.0f}x), those in single precision "
-          f"{1e6 * with_single:.0f} us ({ceilings['single']:.0f}x): no reduced step with these "
-          f"elements and this integrator, with no contact, solve or Python at all, beats "
-          f"that")  # fmt: skip
+          f"{1e6 * with_single:.0f} us ({ceilings['single']:.0f}x): the speed-up of a step with "
+          f"this kernel that spent nothing on contact, solve or time stepping")  # fmt: skip
     same = series["reduced, NumPy kernels"]
     agreement = {c: correlation(same["t"], same[c], series["reduced"]["t"], series["reduced"][c])
                  for c in ("Fz", "Fx")}  # fmt: skip
@@ -341,6 +345,7 @@ def main() -> None:
                     "speedup_numpy_kernels_full_newton": same_speedup,
                     "shipped_vs_numpy_correlation": agreement,
                     "break_even": break_even, "residual_evaluations": run_evaluations,
+                    "ceiling_evaluations": fewest, "kernel_backend": backend,
                     "kernel_time": kernel, "kernel_time_with_products": with_products,
                     "kernel_time_with_single_precision_products": with_single,
                     "speedup_ceiling": ceilings,
