@@ -147,17 +147,17 @@ def _band_table(signal: np.ndarray) -> pd.DataFrame:
     return band_levels(psd, 20.0, 400.0)
 
 
-def _band_errors(full: np.ndarray, reduced: np.ndarray) -> tuple[float, float]:
-    """Largest |dB| difference of third-octave band levels 20-400 Hz, and its band centre."""
-    levels = [_band_table(x) for x in (full, reduced)]
-    difference = np.abs(levels[1]["level_dB"].to_numpy() - levels[0]["level_dB"].to_numpy())
+def _band_errors(full: pd.DataFrame, reduced: pd.DataFrame) -> tuple[float, float]:
+    """Largest |dB| difference of two :func:`_band_table` s, and its band centre [Hz]."""
+    difference = np.abs(reduced["level_dB"].to_numpy() - full["level_dB"].to_numpy())
     worst = int(np.argmax(difference))
-    return float(difference[worst]), float(levels[0]["nominal_Hz"].iloc[worst])
+    return float(difference[worst]), float(full["nominal_Hz"].iloc[worst])
 
 
 def _figure(
     title: str,
     series: dict[str, pd.DataFrame],
+    levels: dict[str, pd.DataFrame],
     runs: dict[str, float],
     floors: dict[str, float],
     path: Path,
@@ -171,7 +171,6 @@ def _figure(
     history.set_xlabel("time [s]")
     history.set_ylabel("axle Fz [N]")
     history.legend(loc="upper right")
-    levels = {name: _band_table(table["Fz"].to_numpy()) for name, table in series.items()}
     centres = levels["full"]["nominal_Hz"].to_numpy()
     positions = np.arange(centres.size)
     for name, marker in (("full", "o"), ("reduced", "x")):
@@ -300,7 +299,8 @@ def main() -> None:
           f"{agreement['Fz']:.5f}, Fx {agreement['Fx']:.5f}")  # fmt: skip
 
     a, b = series["full"], series["reduced"]
-    band_error, band = _band_errors(a["Fz"].to_numpy(), b["Fz"].to_numpy())
+    levels = {name: _band_table(series[name]["Fz"].to_numpy()) for name in ("full", "reduced")}
+    band_error, band = _band_errors(levels["full"], levels["reduced"])
     corr = {c: correlation(a["t"], a[c], b["t"], b[c]) for c in ("Fz", "Fx")}
     print(f"Fz PSD: largest third-octave error 20-400 Hz {band_error:.2f} dB (at {band:g} Hz); "
           f"correlation Fz {corr['Fz']:.4f}, Fx {corr['Fx']:.4f}")  # fmt: skip
@@ -331,7 +331,7 @@ def main() -> None:
             f"MEM reduced vs full FE tire, {args.mesh} mesh (benchmarks/mem.py)\n"
             f"{args.duration:g} s of {args.road} at {3.6 * SPEED:.0f} km/h, {LOAD:g} N"
         )
-        _figure(title, series, runs, floors, Path(args.figure))
+        _figure(title, series, levels, runs, floors, Path(args.figure))
         print(f"figure: {args.figure}")
 
     if args.json:
