@@ -11,6 +11,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from tiremodels.fe import solvers
+from tiremodels.fe.errors import InadmissibleStateError
 from tiremodels.fe.solvers import (
     ConvergenceError,
     GeneralizedAlpha,
@@ -485,6 +486,67 @@ def test_integrate_sparse_bar_keeps_fixed_ends_and_follows_its_first_mode() -> N
         history.displacement[-1], 1e-4 * modes[:, 0], atol=1e-4 * 2e-3 * np.abs(modes).max()
     )
     assert np.all(history.iterations[1:] == 1)  # linear: one Newton iteration per step
+
+
+def _step_starts(
+    reject_first_start: bool = False,
+) -> tuple[list[list[float]], solvers.TimeHistory]:
+    """Per step, the start displacements Newton evaluates first, for the cubic oscillator.
+
+    With ``reject_first_start`` the first start of every step but the first is inadmissible.
+    """
+    times = np.linspace(0.0, 0.5, 51)
+    starts: list[list[float]] = []
+    waiting = [False]  # the next evaluation is a start
+
+    def internal(u: Vector) -> tuple[Vector, Vector]:
+        if waiting[0]:
+            waiting[0] = False
+            starts[-1].append(float(u[0]))
+            if reject_first_start and len(starts) > 1 and len(starts[-1]) == 1:
+                waiting[0] = True  # the next evaluation is the fallback start
+                raise InadmissibleStateError("a test's rejected start")
+        return cubic_spring(u)
+
+    def before_next_step(index: int, time: float, u: Vector, v: Vector, a: Vector) -> None:
+        starts.append([])
+        waiting[0] = True
+
+    history = integrate(
+        np.eye(1), None, internal, no_load(1), [1.0], [0.0], times, callback=before_next_step
+    )
+    starts.pop()  # the callback of the last step opened one more
+    return starts, history
+
+
+def test_each_step_starts_from_the_last_steps_mean_velocity() -> None:
+    starts, history = _step_starts()
+    _, alpha_f, _, _ = GeneralizedAlpha().parameters()
+    u, v = history.displacement[:, 0], history.velocity[:, 0]
+    h = float(np.diff(history.times)[0])
+    assert all(len(step) == 1 for step in starts)
+    # Newton's first evaluation is at the alpha-weighted displacement of its start
+    expected = [(1.0 - alpha_f) * (u[0] + h * v[0]) + alpha_f * u[0]]  # first step: u_0 + h v_0
+    for n in range(1, u.size - 1):
+        start = u[n] + (u[n] - u[n - 1])  # u_n + h s_n with s_n = (u_n - u_{n-1}) / h
+        expected.append((1.0 - alpha_f) * start + alpha_f * u[n])
+    assert np.allclose([step[0] for step in starts], expected, rtol=0.0, atol=1e-12)
+    # the trapezoidal rule makes s_n the mean of the last two velocities
+    assert np.allclose((u[2:] - u[1:-1]) / h, 0.5 * (v[2:] + v[1:-1]), atol=1e-12)
+
+
+def test_an_inadmissible_mean_velocity_start_falls_back_to_constant_velocity() -> None:
+    _, reference = _step_starts()
+    starts, history = _step_starts(reject_first_start=True)
+    _, alpha_f, _, _ = GeneralizedAlpha().parameters()
+    u, v = history.displacement[:, 0], history.velocity[:, 0]
+    h = float(np.diff(history.times)[0])
+    assert len(starts[0]) == 1 and all(len(step) == 2 for step in starts[1:])
+    # the second start of each step is u_n + h v_n
+    expected = [(1.0 - alpha_f) * (u[n] + h * v[n]) + alpha_f * u[n] for n in range(1, u.size - 1)]
+    assert np.allclose([step[1] for step in starts[1:]], expected, rtol=0.0, atol=1e-12)
+    # the converged steps do not depend on the start
+    assert np.allclose(history.displacement, reference.displacement, rtol=0.0, atol=1e-7)
 
 
 def test_a_state_force_acts_like_the_same_internal_force() -> None:

@@ -987,9 +987,12 @@ def _alpha_interval(
     fixed: ArrayLike | None,
     cutbacks: int,
     tangent_reuse: TangentReuse | None = None,
+    secant: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]:
     """Advance ``(u, v, a)`` over one interval by one step, or by halves when it fails.
 
+    ``secant`` is the last step's mean velocity ``(u_n - u_{n-1}) / h_{n-1}`` (None at the
+    first step): Newton starts from ``u_n + h secant`` (docs/theory/fe_solvers.md, section 5).
     A failed step is first retried at full length when ``tangent_reuse.refresh()`` says the
     retry will compute exact tangents (it was keeping one), then halved.
     """
@@ -1004,28 +1007,37 @@ def _alpha_interval(
         a_old=a,
     )  # fmt: skip
 
-    # Newton starts from the constant-velocity state u = u_n + h v_n (the acceleration that
-    # gives it); the constant-acceleration start a_n is the fallback when that state is
-    # inadmissible. On stiff systems (penalty contact) a_n alternates in sign from step to
-    # step and is the worse start: measured on the FE road run, 37 % more iterations and
-    # inverted elements at a third of the starts (docs/theory/fe_solvers.md, section 5).
+    # Newton starts from u_n + h s with the last step's mean velocity s = (u_n - u_{n-1}) / h:
+    # with the trapezoidal Newmark rule s = (v_n + v_{n-1}) / 2, which averages out the
+    # velocities of the stiff components (penalty contact), alternating in sign from step to
+    # step. Fallbacks, when a start is inadmissible: u_n + h v_n (constant velocity, the
+    # start at the first step), then a_n (constant acceleration). Measured on the FE road
+    # run: the secant start takes 22 % fewer iterations than constant velocity, which takes
+    # 37 % fewer than constant acceleration (docs/theory/fe_solvers.md, section 5).
     constant_velocity = -(0.5 - beta) / beta * a
+    starts = [constant_velocity, a]
+    if secant is not None:
+        secant_start = constant_velocity + (secant - v) / (beta * h)
+        if fixed is not None:  # held dofs keep zero acceleration exactly, not round-off
+            held = np.asarray(fixed, dtype=np.intp)
+            secant_start[held] = constant_velocity[held]
+        starts.insert(0, secant_start)
     # a kept tangent converges linearly: accelerate it
     depth = KEPT_TANGENT_ANDERSON if tangent_reuse is not None else 0
 
     def solve() -> NewtonResult:
-        try:
-            return newton(
-                step_system, constant_velocity, tolerance=tolerance,
-                max_iterations=max_iterations, fixed=fixed, step=end, anderson=depth,
-            )  # fmt: skip
-        except ConvergenceError as error:
-            if error.iteration != 0 or not error.reason.startswith("inadmissible"):
-                raise
-            return newton(
-                step_system, a, tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
-                step=end, anderson=depth,
-            )  # fmt: skip
+        for index, first in enumerate(starts):
+            try:
+                return newton(
+                    step_system, first, tolerance=tolerance, max_iterations=max_iterations,
+                    fixed=fixed, step=end, anderson=depth,
+                )  # fmt: skip
+            except ConvergenceError as error:
+                inadmissible = error.iteration == 0 and error.reason.startswith("inadmissible")
+                if not inadmissible or index == len(starts) - 1:
+                    raise
+                logger.debug("integrate: step to %.6g s: start %d inadmissible", end, index)
+        raise AssertionError("unreachable: the last start returns or raises")
 
     try:
         result = solve()
@@ -1046,12 +1058,12 @@ def _alpha_interval(
             first = _alpha_interval(
                 balance, scheme, (start, middle), state, tolerance=tolerance,
                 max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
-                tangent_reuse=tangent_reuse,
+                tangent_reuse=tangent_reuse, secant=secant,
             )  # fmt: skip
             second = _alpha_interval(
                 balance, scheme, (middle, end), first[:3], tolerance=tolerance,
                 max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
-                tangent_reuse=tangent_reuse,
+                tangent_reuse=tangent_reuse, secant=(first[0] - u) / (middle - start),
             )  # fmt: skip
             return second[0], second[1], second[2], first[3] + second[3]
         result = retried
@@ -1087,8 +1099,9 @@ def integrate(
 
     Each step solves, for the new acceleration ``a_{n+1}`` with :func:`newton`, the
     alpha-weighted balance ``M a_{n+1-alpha_m} + (C + G) v_{n+1-alpha_f} + f_int(u_{n+1-alpha_f})
-    = f_ext(t_{n+1-alpha_f})`` with Newmark updates of ``u`` and ``v``, starting from the
-    constant-velocity state ``u_n + h v_n``. The initial acceleration comes from the equation at
+    = f_ext(t_{n+1-alpha_f})`` with Newmark updates of ``u`` and ``v``, starting from
+    ``u_n + h (u_n - u_{n-1}) / h_{n-1}`` (the last step's mean velocity; ``u_0 + h v_0`` at the
+    first step). The initial acceleration comes from the equation at
     ``times[0]``. See ``docs/theory/fe_solvers.md`` section 5.
 
     Parameters
@@ -1190,12 +1203,15 @@ def integrate(
 
     bar = tqdm(total=t.size - 1, desc="time steps", unit="step", disable=None if progress else True)
     try:
+        secant: NDArray[np.float64] | None = None  # the last step's mean velocity
         for index in range(1, t.size):
+            u_old = u
             u, v, a, count = _alpha_interval(
                 balance, scheme, (float(t[index - 1]), float(t[index])), (u, v, a),
                 tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
-                cutbacks=max_cutbacks, tangent_reuse=tangent_reuse,
+                cutbacks=max_cutbacks, tangent_reuse=tangent_reuse, secant=secant,
             )  # fmt: skip
+            secant = (u - u_old) / (t[index] - t[index - 1])
             if tangent_reuse is not None:
                 tangent_reuse.accepted(count)
             row = index if store else 1
