@@ -139,6 +139,27 @@ def test_the_road_run_contact_equals_the_full_contact_projected(reduced: Reduced
             np.testing.assert_allclose(
                 value.toarray(), reference, atol=1e-12 * np.abs(reference).max()
             )
+        # on taller columns (the cavity's unknowns after the k coordinates, zero rows): the
+        # same tangents in the leading block, zeros elsewhere
+        k, extra = q.size, 5
+        columns = np.zeros((k + extra, system._window_columns.shape[1]))
+        columns[:k] = system._window_columns
+        _, padded, padded_damping, _ = system.vertical_contact(
+            contact, stiffness, q, rate, free.omega, time, factored=True, columns=columns
+        )
+        assert isinstance(padded, LowRankTangent) and isinstance(padded_damping, LowRankTangent)
+        assert padded.columns is columns and padded.shape == (k + extra, k + extra)
+        for value, reference in ((padded, tangent), (padded_damping, damping)):
+            dense = value.toarray()
+            np.testing.assert_array_equal(dense[k:], 0.0)
+            np.testing.assert_array_equal(dense[:, k:], 0.0)
+            np.testing.assert_allclose(
+                dense[:k, :k], reference, atol=1e-12 * np.abs(reference).max()
+            )
+        # the normal forces alone, as an output sample takes them
+        np.testing.assert_array_equal(
+            system.vertical_normal_forces(contact, stiffness, q, time), normal
+        )
 
 
 def test_the_rim_force_equals_the_full_rim_rows(reduced: ReducedFETire) -> None:

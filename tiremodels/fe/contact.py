@@ -603,9 +603,7 @@ class RoadContact:
         # the height at every node, the slope and the curvature only where a node is below the
         # road: elsewhere force and tangent are zero whatever they are (a third of the road
         # lookups, the hot spot of a reduced road run)
-        road = self.road_coordinate(current[:, 0], time)
-        heights = np.asarray(self.road.height(road), dtype=np.float64)
-        gaps = current[:, 1] - (heights + self.road_offset)
+        road, heights, gaps = self._vertical_gaps(current, time)
         depth, on = self._penalty(gaps)
         normal = stiffness * depth
         slope = np.zeros(gaps.size)
@@ -636,6 +634,40 @@ class RoadContact:
             slip_damping = dr_dv
 
         return VerticalTerms(r_x, r_z, k_xx, k_xz, k_zx, k_zz, slip_damping, gaps, normal, friction)
+
+    def vertical_normal_forces(
+        self, current: FloatArray, time: float, stiffness: FloatArray
+    ) -> FloatArray:
+        """Normal forces of the vertical-gap contact, without tangents or road slopes.
+
+        The ``normal`` of :meth:`vertical_terms` for a sample's contact force, from one road
+        lookup instead of two.
+
+        Parameters
+        ----------
+        current : ndarray, shape (n_candidates, 2)
+            Current positions of the candidate nodes [m].
+        time : float
+            Time [s].
+        stiffness : ndarray, shape (n_candidates,)
+            Node penalty stiffness [N/m] (:meth:`node_stiffness`).
+
+        Returns
+        -------
+        ndarray, shape (n_candidates,)
+            Normal force of every candidate node [N], >= 0.
+        """
+        gaps = self._vertical_gaps(current, time)[2]
+        normal: FloatArray = stiffness * self._penalty(gaps)[0]
+        return normal
+
+    def _vertical_gaps(
+        self, current: FloatArray, time: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Road coordinates [m], road heights [m] and vertical gaps [m] under the nodes."""
+        road = self.road_coordinate(current[:, 0], time)
+        heights = np.asarray(self.road.height(road), dtype=np.float64)
+        return road, heights, current[:, 1] - (heights + self.road_offset)
 
     def _normal_gap_state(
         self,

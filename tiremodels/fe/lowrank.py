@@ -156,7 +156,7 @@ class KeptFactors:
             return y
         inverse_selected = self._inverse_columns[update.selected]  # Z^T, (m, n)
         capacitance = update.right @ inverse_selected.T
-        capacitance[np.diag_indices_from(capacitance)] += 1.0
+        capacitance.flat[:: capacitance.shape[0] + 1] += 1.0  # its diagonal (a new C array)
         try:
             weights = np.linalg.solve(capacitance, update.right @ y)
         except np.linalg.LinAlgError as error:

@@ -712,6 +712,7 @@ class ReducedSystem(SteadyStates):
         time: float,
         *,
         factored: bool = False,
+        columns: FloatArray | None = None,
     ) -> tuple[
         FloatArray, FloatArray | LowRankTangent, FloatArray | LowRankTangent | None, FloatArray
     ]:
@@ -723,11 +724,13 @@ class ReducedSystem(SteadyStates):
         forces [N]. With ``factored`` the tangents are
         :class:`~tiremodels.fe.lowrank.LowRankTangent` s ``[V_x; V_z]_on^T R`` (the touching
         nodes' basis rows and a right factor): the integrator then solves its step by the
-        Woodbury identity instead of forming the (k, k) products.
+        Woodbury identity instead of forming the (k, k) products. Their candidate columns are
+        ``columns`` (default the window's basis rows transposed, (k, 2 n_window)); a taller
+        ``columns`` (an integrator's state with more unknowns after the k coordinates, such as
+        the cavity's, on zero rows) gets right factors of its height, zero beyond k.
         """
         n_window = self._window_z.size
-        # (x, z) of the window nodes from one product with the basis rows [V_x; V_z]
-        current = self._window_position + (self._window_V @ q).reshape(2, n_window).T
+        current = self._window_current(q)
         velocity: FloatArray | None = None
         if contact.friction > 0.0:
             velocity = np.zeros_like(current)
@@ -744,30 +747,44 @@ class ReducedSystem(SteadyStates):
         Vx, Vz = stacked[: on.size], stacked[on.size :]
         force = stacked.T @ np.concatenate([terms.r_x[on], terms.r_z[on]])
         # sum_i V_i^T k_i V_i as one product: [Vx; Vz]^T [k_xx Vx + k_xz Vz; k_zx Vx + k_zz Vz]
-        blocks = np.concatenate(
-            [
-                terms.k_xx[on, None] * Vx + terms.k_xz[on, None] * Vz,
-                terms.k_zx[on, None] * Vx + terms.k_zz[on, None] * Vz,
-            ]
-        )
+        k = q.size
+        width = k if columns is None or not factored else columns.shape[0]
+        blocks = np.zeros((rows.size, width))  # the right factor, zero beyond the k columns
+        x_block, z_block = blocks[: on.size, :k], blocks[on.size :, :k]
+        np.multiply(terms.k_xx[on, None], Vx, out=x_block)
+        x_block += terms.k_xz[on, None] * Vz
+        np.multiply(terms.k_zx[on, None], Vx, out=z_block)
+        z_block += terms.k_zz[on, None] * Vz
         velocity_tangent: FloatArray | LowRankTangent | None = None
         damped: FloatArray | None = None
         if terms.slip_damping is not None:
             damped = terms.slip_damping[on, None] * Vx
             if omega != 0.0:  # convective slip rate Omega dR/dv D
-                blocks[: on.size] += omega * (
-                    terms.slip_damping[on, None] * self._window_convective[on]
-                )
+                x_block += omega * (terms.slip_damping[on, None] * self._window_convective[on])
         if factored:
-            factors = LowRankTangent(self._window_columns, rows, blocks)
+            candidates = self._window_columns if columns is None else columns
+            factors = LowRankTangent(candidates, rows, blocks)
             if damped is not None:  # on the x rows: the z rows of the right factor are zero
-                right = np.concatenate([damped, np.zeros_like(damped)])
-                velocity_tangent = LowRankTangent(self._window_columns, rows, right)
+                right = np.zeros((rows.size, width))
+                right[: on.size, :k] = damped
+                velocity_tangent = LowRankTangent(candidates, rows, right)
             return force, factors, velocity_tangent, terms.normal
         if damped is not None:
             velocity_tangent = Vx.T @ damped
         tangent = stacked.T @ blocks
         return force, tangent, velocity_tangent, terms.normal
+
+    def vertical_normal_forces(
+        self, contact: RoadContact, stiffness: FloatArray, q: FloatArray, time: float
+    ) -> FloatArray:
+        """Normal forces [N] of the window nodes, those of :meth:`vertical_contact`."""
+        return contact.vertical_normal_forces(self._window_current(q), time, stiffness)
+
+    def _window_current(self, q: FloatArray) -> FloatArray:
+        """``(x, z)`` [m] of the window nodes, one product with the basis rows [V_x; V_z]."""
+        n_window = self._window_z.size
+        current: FloatArray = self._window_position + (self._window_V @ q).reshape(2, n_window).T
+        return current
 
     # ------------------------------------------------------------------ inflation, damping
 
@@ -1087,30 +1104,23 @@ class ReducedSystem(SteadyStates):
 
         vertical = contact.gap == "vertical"
         node_stiffness = contact.node_stiffness(self._compact_X)
+        # the factored tangents' candidate columns, with the cavity's zero rows
+        columns = np.zeros((size, self._window_columns.shape[1]))
+        columns[:k] = self._window_columns
 
         def contact_terms(
             q: FloatArray, rate: FloatArray, time: float
         ) -> tuple[FloatArray, Any, Any]:
-            if vertical:
+            if vertical:  # factors on the step's columns (with the cavity's zero rows)
                 force, tangent, velocity_tangent, _ = self.vertical_contact(
-                    contact, node_stiffness, q, rate, omega, time, factored=True
-                )
+                    contact, node_stiffness, q, rate, omega, time, factored=True,
+                    columns=columns,
+                )  # fmt: skip
             else:
                 _, force, tangent, velocity_tangent = self.contact_forces(
                     contact, q, rate, omega, time
                 )
             return force, tangent, velocity_tangent
-
-        # the factored tangents' candidate columns, with the cavity's zero rows
-        columns = np.zeros((size, self._window_columns.shape[1]))
-        columns[:k] = self._window_columns
-
-        def padded_factors(tangent: LowRankTangent | None) -> LowRankTangent | None:
-            if tangent is None:
-                return None
-            right = np.zeros((tangent.rank, size))
-            right[:, :k] = tangent.right
-            return LowRankTangent(columns, tangent.selected, right)
 
         def contact_force(
             z: FloatArray, rate: FloatArray, time: float
@@ -1118,12 +1128,8 @@ class ReducedSystem(SteadyStates):
             force, tangent, velocity_tangent = contact_terms(z[:k], rate[:k], time)
             if k_a == 0:
                 return force, tangent, velocity_tangent
-            if isinstance(tangent, LowRankTangent):
-                return (
-                    np.concatenate([force, np.zeros(k_a)]),
-                    padded_factors(tangent),
-                    padded_factors(velocity_tangent),
-                )
+            if isinstance(tangent, LowRankTangent):  # already on the padded columns
+                return np.concatenate([force, np.zeros(k_a)]), tangent, velocity_tangent
             padded = np.zeros((size, size))
             padded[:k, :k] = tangent
             padded_velocity = None
@@ -1142,7 +1148,7 @@ class ReducedSystem(SteadyStates):
                 q, rate[:k], acc[:k], omega, z[k:] if k_a else None, cavity, linear
             )
             if vertical:
-                normal = self.vertical_contact(contact, node_stiffness, q, zero, 0.0, time)[3]
+                normal = self.vertical_normal_forces(contact, node_stiffness, q, time)
             else:
                 normal = self.contact_forces(contact, q, zero, 0.0, time)[0].normal_forces
             return fx, fz, my, float(normal.sum())
