@@ -39,6 +39,10 @@ def test_a_low_rank_tangent_is_its_product_and_sums_keep_the_factors() -> None:
     foreign = LowRankTangent(COLUMNS.copy(), first.selected, first.right)
     with pytest.raises(ValueError, match="share one columns array"):
         low_rank_sum([(1.0, first), (1.0, foreign)])
+    # a right factor needs a row per selected column and a column per row of the columns
+    for right in (first.right[:2], first.right[:, :-1]):
+        with pytest.raises(ValueError, match="right has shape"):
+            LowRankTangent(COLUMNS, first.selected, right)
 
 
 def test_kept_factors_solve_densely_once_then_by_woodbury_to_the_same_solution() -> None:

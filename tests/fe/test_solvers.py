@@ -549,6 +549,77 @@ def test_an_inadmissible_mean_velocity_start_falls_back_to_constant_velocity() -
     assert np.allclose(history.displacement, reference.displacement, rtol=0.0, atol=1e-7)
 
 
+def _alpha_calls(
+    reject: Callable[[float, int], bool], max_cutbacks: int = 0
+) -> tuple[list[tuple[float, float]], solvers.TimeHistory]:
+    """Every ``(time, u)`` the integrator evaluates the cubic oscillator at, in order.
+
+    ``reject(time, calls_at_that_time)`` makes the state force NaN there (a failed start).
+    """
+    times = np.linspace(0.0, 0.5, 51)
+    calls: list[tuple[float, float]] = []
+
+    def no_force(u: Vector, v: Vector, time: float) -> tuple[Vector, Vector, None]:
+        seen = sum(1 for t, _ in calls if abs(t - time) < 1e-12)
+        calls.append((time, float(u[0])))
+        force = np.full(1, math.nan) if reject(time, seen) else np.zeros(1)
+        return force, np.zeros((1, 1)), None
+
+    history = integrate(
+        np.eye(1), None, cubic_spring, no_load(1), [1.0], [0.0], times, state_force=no_force,
+        max_cutbacks=max_cutbacks,
+    )  # fmt: skip
+    return calls, history
+
+
+def _at(calls: list[tuple[float, float]], time: float) -> list[float]:
+    return [u for t, u in calls if abs(t - time) < 1e-12]
+
+
+def test_a_step_that_fails_from_the_mean_velocity_is_solved_from_constant_velocity() -> None:
+    _, alpha_f, _, _ = GeneralizedAlpha().parameters()
+    h = 0.01
+    weighted = 0.02 + (1.0 - alpha_f) * h  # the third step's alpha-weighted time
+    calls, history = _alpha_calls(lambda time, seen: abs(time - weighted) < 1e-12 and seen == 0)
+    u, v = history.displacement[:, 0], history.velocity[:, 0]
+    first, second = _at(calls, weighted)[:2]
+    assert first == pytest.approx((1.0 - alpha_f) * (2 * u[2] - u[1]) + alpha_f * u[2], abs=1e-12)
+    # no cutback was allowed: the step was solved at full length from u_2 + h v_2
+    assert second == pytest.approx((1.0 - alpha_f) * (u[2] + h * v[2]) + alpha_f * u[2], abs=1e-12)
+    _, reference = _alpha_calls(lambda time, seen: False)
+    assert np.allclose(history.displacement, reference.displacement, rtol=0.0, atol=1e-7)
+
+
+def test_a_halved_steps_halves_start_from_their_own_mean_velocities() -> None:
+    _, alpha_f, _, _ = GeneralizedAlpha().parameters()
+    h = 0.01
+    weighted = 0.02 + (1.0 - alpha_f) * h  # the third step fails from every start: halved
+    calls, history = _alpha_calls(lambda time, _: abs(time - weighted) < 1e-12, max_cutbacks=1)
+    u = history.displacement[:, 0]
+    first_half = _at(calls, 0.02 + (1.0 - alpha_f) * 0.5 * h)
+    second_half = _at(calls, 0.025 + (1.0 - alpha_f) * 0.5 * h)
+    # the first half from u_2 + (h / 2) s_2 with the last step's s_2 = (u_2 - u_1) / h
+    assert first_half[0] == pytest.approx(
+        (1.0 - alpha_f) * (u[2] + 0.5 * (u[2] - u[1])) + alpha_f * u[2], abs=1e-12
+    )
+    # the second from u_m + (h / 2) s_m with the first half's s_m = (u_m - u_2) / (h / 2)
+    middle = (first_half[-1] - alpha_f * u[2]) / (1.0 - alpha_f)  # its converged evaluation
+    assert second_half[0] == pytest.approx(
+        (1.0 - alpha_f) * (2.0 * middle - u[2]) + alpha_f * middle, abs=1e-12
+    )
+
+
+def test_held_dofs_moving_at_constant_speed_keep_zero_acceleration_exactly() -> None:
+    times = np.linspace(0.0, 0.2, 41)
+    history = integrate(
+        np.eye(2), None, cubic_springs, lambda time: SPRING_LOAD, [0.0, 0.01], [0.3, 0.0],
+        times, fixed=[0],
+    )  # fmt: skip
+    np.testing.assert_array_equal(history.acceleration[:, 0], 0.0)
+    np.testing.assert_allclose(history.displacement[:, 0], 0.3 * times, rtol=0.0, atol=1e-15)
+    assert np.ptp(history.displacement[:, 1]) > 1e-3  # the free mass moves
+
+
 def test_a_state_force_acts_like_the_same_internal_force() -> None:
     # the cubic spring once as internal force, once as a (u, v, t) state force with a damper
     times = np.linspace(0.0, 2.0, 201)

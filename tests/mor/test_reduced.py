@@ -156,6 +156,15 @@ def test_the_road_run_contact_equals_the_full_contact_projected(reduced: Reduced
             np.testing.assert_allclose(
                 dense[:k, :k], reference, atol=1e-12 * np.abs(reference).max()
             )
+        with pytest.raises(ValueError, match="need factored=True"):
+            system.vertical_contact(
+                contact, stiffness, q, rate, free.omega, time, columns=columns
+            )
+        with pytest.raises(ValueError, match="need factored=True"):
+            system.vertical_contact(
+                contact, stiffness, q, rate, free.omega, time, factored=True,
+                columns=columns[: k - 1],
+            )  # fmt: skip
         # the normal forces alone, as an output sample takes them
         np.testing.assert_array_equal(
             system.vertical_normal_forces(contact, stiffness, q, time), normal

@@ -53,6 +53,14 @@ class LowRankTangent:
     selected: IndexArray
     right: FloatArray
 
+    def __post_init__(self) -> None:
+        n = self.columns.shape[0]
+        if self.right.shape != (self.selected.size, n):
+            raise ValueError(
+                f"right has shape {self.right.shape}, expected ({self.selected.size}, {n}): a row "
+                "per selected column and a column per row of columns"
+            )
+
     @property
     def shape(self) -> tuple[int, int]:
         """``(n, n)``."""

@@ -991,10 +991,11 @@ def _alpha_interval(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]:
     """Advance ``(u, v, a)`` over one interval by one step, or by halves when it fails.
 
-    ``secant`` is the last step's mean velocity ``(u_n - u_{n-1}) / h_{n-1}`` (None at the
-    first step): Newton starts from ``u_n + h secant`` (docs/theory/fe_solvers.md, section 5).
-    A failed step is first retried at full length when ``tangent_reuse.refresh()`` says the
-    retry will compute exact tangents (it was keeping one), then halved.
+    ``secant`` [m/s] is the last step's mean velocity ``(u_n - u_{n-1}) / h_{n-1}`` (None at
+    the first step): Newton starts from ``u_n + h secant``, and from ``u_n + h v_n`` when that
+    fails (docs/theory/fe_solvers.md, section 5). A step that fails from both is retried at
+    full length when ``tangent_reuse.refresh()`` says the retry will compute exact tangents
+    (it was keeping one), from constant velocity, then halved.
     """
     _, alpha_f, beta, gamma = scheme.parameters()
     start, end = interval
@@ -1007,40 +1008,60 @@ def _alpha_interval(
         a_old=a,
     )  # fmt: skip
 
-    # Newton starts from u_n + h s with the last step's mean velocity s = (u_n - u_{n-1}) / h:
-    # with the trapezoidal Newmark rule s = (v_n + v_{n-1}) / 2, which averages out the
-    # velocities of the stiff components (penalty contact), alternating in sign from step to
-    # step. Fallbacks, when a start is inadmissible: u_n + h v_n (constant velocity, the
-    # start at the first step), then a_n (constant acceleration). Measured on the FE road
-    # run: the secant start takes 22 % fewer iterations than constant velocity, which takes
-    # 37 % fewer than constant acceleration (docs/theory/fe_solvers.md, section 5).
+    # Newton starts from u_n + h s with the last step's mean velocity s = (u_n - u_{n-1}) / h
+    # (over the last output interval, also after a halved step). The trapezoidal rule
+    # (rho_inf = 1) makes s = (v_n + v_{n-1}) / 2 exactly, and nearly so at the road runs'
+    # rho_inf = 0.8: the explanation (not measured) is that the mean of two steps averages out
+    # the step-to-step alternation of the stiff components' velocities (penalty contact).
+    # When that start is inadmissible, or Newton fails from it, the constant-velocity start
+    # u_n + h v_n is next (the first step's start), with the same tangents, before any retry
+    # or halving; when that is inadmissible, a_n (constant acceleration). Measured on the
+    # texture road run: 22 % fewer iterations for the full model on the medium mesh than from
+    # constant velocity, which took 37 % fewer than from a_n (docs/theory/fe_solvers.md,
+    # section 5; decision 0023).
     constant_velocity = -(0.5 - beta) / beta * a
     starts = [constant_velocity, a]
+    mean_velocity: NDArray[np.float64] | None = None
     if secant is not None:
-        secant_start = constant_velocity + (secant - v) / (beta * h)
+        mean_velocity = constant_velocity + (secant - v) / (beta * h)
         if fixed is not None:  # held dofs keep zero acceleration exactly, not round-off
             held = np.asarray(fixed, dtype=np.intp)
-            secant_start[held] = constant_velocity[held]
-        starts.insert(0, secant_start)
+            mean_velocity[held] = constant_velocity[held]
+        starts.insert(0, mean_velocity)
     # a kept tangent converges linearly: accelerate it
     depth = KEPT_TANGENT_ANDERSON if tangent_reuse is not None else 0
 
     def solve() -> NewtonResult:
-        for index, first in enumerate(starts):
+        """Newton from ``starts[0]``; an inadmissible start gives way to the next for good."""
+        while True:
             try:
                 return newton(
-                    step_system, first, tolerance=tolerance, max_iterations=max_iterations,
+                    step_system, starts[0], tolerance=tolerance, max_iterations=max_iterations,
                     fixed=fixed, step=end, anderson=depth,
                 )  # fmt: skip
             except ConvergenceError as error:
                 inadmissible = error.iteration == 0 and error.reason.startswith("inadmissible")
-                if not inadmissible or index == len(starts) - 1:
+                if not inadmissible or len(starts) == 1:
                     raise
-                logger.debug("integrate: step to %.6g s: start %d inadmissible", end, index)
-        raise AssertionError("unreachable: the last start returns or raises")
+                logger.debug("integrate: step to %.6g s: inadmissible start, the next one", end)
+                starts.pop(0)
+
+    def solve_from_either() -> NewtonResult:
+        """:func:`solve`, and once more from constant velocity when the mean velocity fails."""
+        try:
+            return solve()
+        except ConvergenceError:
+            if mean_velocity is None or starts[0] is not mean_velocity:
+                raise
+            logger.debug(
+                "integrate: step to %.6g s failed from the mean velocity, from constant velocity",
+                end,
+            )
+            starts.pop(0)
+            return solve()
 
     try:
-        result = solve()
+        result = solve_from_either()
     except ConvergenceError:
         retried: NewtonResult | None = None
         if tangent_reuse is not None and tangent_reuse.refresh():
@@ -1100,8 +1121,9 @@ def integrate(
     Each step solves, for the new acceleration ``a_{n+1}`` with :func:`newton`, the
     alpha-weighted balance ``M a_{n+1-alpha_m} + (C + G) v_{n+1-alpha_f} + f_int(u_{n+1-alpha_f})
     = f_ext(t_{n+1-alpha_f})`` with Newmark updates of ``u`` and ``v``, starting from
-    ``u_n + h (u_n - u_{n-1}) / h_{n-1}`` (the last step's mean velocity; ``u_0 + h v_0`` at the
-    first step). The initial acceleration comes from the equation at
+    ``u_n + h (u_n - u_{n-1}) / h_{n-1}`` (the last step's mean velocity; ``u_n + h v_n`` at the
+    first step and when Newton fails from the first). The initial acceleration comes from the
+    equation at
     ``times[0]``. See ``docs/theory/fe_solvers.md`` section 5.
 
     Parameters

@@ -730,6 +730,16 @@ class ReducedSystem(SteadyStates):
         the cavity's, on zero rows) gets right factors of its height, zero beyond k.
         """
         n_window = self._window_z.size
+        k = q.size
+        if columns is not None and not (
+            factored
+            and columns.shape[0] >= k
+            and columns.shape[1:] == self._window_columns.shape[1:]
+        ):
+            raise ValueError(
+                f"columns of shape {columns.shape} need factored=True and a shape (n >= {k}, "
+                f"{self._window_columns.shape[1]}): the window's basis rows, then zero rows"
+            )
         current = self._window_current(q)
         velocity: FloatArray | None = None
         if contact.friction > 0.0:
@@ -747,8 +757,7 @@ class ReducedSystem(SteadyStates):
         Vx, Vz = stacked[: on.size], stacked[on.size :]
         force = stacked.T @ np.concatenate([terms.r_x[on], terms.r_z[on]])
         # sum_i V_i^T k_i V_i as one product: [Vx; Vz]^T [k_xx Vx + k_xz Vz; k_zx Vx + k_zz Vz]
-        k = q.size
-        width = k if columns is None or not factored else columns.shape[0]
+        width = k if columns is None else columns.shape[0]
         blocks = np.zeros((rows.size, width))  # the right factor, zero beyond the k columns
         x_block, z_block = blocks[: on.size, :k], blocks[on.size :, :k]
         np.multiply(terms.k_xx[on, None], Vx, out=x_block)
@@ -777,7 +786,24 @@ class ReducedSystem(SteadyStates):
     def vertical_normal_forces(
         self, contact: RoadContact, stiffness: FloatArray, q: FloatArray, time: float
     ) -> FloatArray:
-        """Normal forces [N] of the window nodes, those of :meth:`vertical_contact`."""
+        """Normal forces of the window nodes, those of :meth:`vertical_contact` alone.
+
+        Parameters
+        ----------
+        contact : RoadContact
+            The road contact on the window nodes (:meth:`road_contact`).
+        stiffness : ndarray, shape (n_window,)
+            Node penalty stiffness [N/m].
+        q : ndarray, shape (k,)
+            Reduced coordinates.
+        time : float
+            Time [s].
+
+        Returns
+        -------
+        ndarray, shape (n_window,)
+            Normal force of every window node [N], >= 0.
+        """
         return contact.vertical_normal_forces(self._window_current(q), time, stiffness)
 
     def _window_current(self, q: FloatArray) -> FloatArray:
@@ -1105,8 +1131,10 @@ class ReducedSystem(SteadyStates):
         vertical = contact.gap == "vertical"
         node_stiffness = contact.node_stiffness(self._compact_X)
         # the factored tangents' candidate columns, with the cavity's zero rows
-        columns = np.zeros((size, self._window_columns.shape[1]))
-        columns[:k] = self._window_columns
+        columns = self._window_columns
+        if k_a:
+            columns = np.zeros((size, self._window_columns.shape[1]))
+            columns[:k] = self._window_columns
 
         def contact_terms(
             q: FloatArray, rate: FloatArray, time: float
