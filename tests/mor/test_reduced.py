@@ -157,9 +157,7 @@ def test_the_road_run_contact_equals_the_full_contact_projected(reduced: Reduced
                 dense[:k, :k], reference, atol=1e-12 * np.abs(reference).max()
             )
         with pytest.raises(ValueError, match="need factored=True"):
-            system.vertical_contact(
-                contact, stiffness, q, rate, free.omega, time, columns=columns
-            )
+            system.vertical_contact(contact, stiffness, q, rate, free.omega, time, columns=columns)
         with pytest.raises(ValueError, match="need factored=True"):
             system.vertical_contact(
                 contact, stiffness, q, rate, free.omega, time, factored=True,
