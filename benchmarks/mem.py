@@ -9,7 +9,7 @@ For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study m
 2. **sizes**: structural + cavity dofs and evaluated elements, full vs reduced, and the ratios;
 3. **online**: the same rolling road run (``--road`` at 80 km/h, 4000 N, axle locked,
    2000 Hz, ``--duration`` s after the 0.05 s lead-in) on the full model and on the reduced
-   one, after each found its free-rolling state and the reduced ones built their compiled
+   one, after each found its free-rolling state and the shipped reduced one built its compiled
    kernels (timed separately as set-up); the wall-time
    ratio of the runs is the speed-up, measured in the same process one after the other. The
    reduced model runs twice: as shipped (compiled kernels for the residual, the structural
