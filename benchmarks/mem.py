@@ -119,7 +119,7 @@ def _kernel_times(forces: ProjectedForces, q: np.ndarray) -> tuple[float, float,
     """Per-evaluation time of the sampled elements' compiled C function alone, with the two
     basis products around it, and with those products in single precision [s]; the kernel's
     backend."""
-    forces(q, tangent=False)  # builds the compiled part
+    forces(q, tangent=False)  # the compiled part (built in the set-up already)
     fast = forces._fast
     assert fast is not None
     kernels = fast.kernels

@@ -1032,7 +1032,8 @@ def _alpha_interval(
     depth = KEPT_TANGENT_ANDERSON if tangent_reuse is not None else 0
 
     def solve() -> NewtonResult:
-        """Newton from ``starts[0]``; an inadmissible start gives way to the next for good."""
+        """Newton from ``starts[0]``; a start that is inadmissible, or the mean velocity when
+        Newton fails from it, gives way to the next for good."""
         while True:
             try:
                 return newton(
@@ -1041,27 +1042,16 @@ def _alpha_interval(
                 )  # fmt: skip
             except ConvergenceError as error:
                 inadmissible = error.iteration == 0 and error.reason.startswith("inadmissible")
-                if not inadmissible or len(starts) == 1:
+                if not (inadmissible or starts[0] is mean_velocity) or len(starts) == 1:
                     raise
-                logger.debug("integrate: step to %.6g s: inadmissible start, the next one", end)
+                logger.debug(
+                    "integrate: step to %.6g s: %s, the next start", end,
+                    "inadmissible start" if inadmissible else "failed from the mean velocity",
+                )  # fmt: skip
                 starts.pop(0)
 
-    def solve_from_either() -> NewtonResult:
-        """:func:`solve`, and once more from constant velocity when the mean velocity fails."""
-        try:
-            return solve()
-        except ConvergenceError:
-            if mean_velocity is None or starts[0] is not mean_velocity:
-                raise
-            logger.debug(
-                "integrate: step to %.6g s failed from the mean velocity, from constant velocity",
-                end,
-            )
-            starts.pop(0)
-            return solve()
-
     try:
-        result = solve_from_either()
+        result = solve()
     except ConvergenceError:
         retried: NewtonResult | None = None
         if tangent_reuse is not None and tangent_reuse.refresh():
