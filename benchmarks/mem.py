@@ -1,6 +1,8 @@
 """Speed and accuracy of the MEM reduced FE tire against the full model, in one process.
 
-For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study mesh):
+For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study mesh; ``xfine``
+is a benchmark-only density, :data:`XFINE`, with about 2.4 times the fine mesh's dofs, to see
+how the speed-up grows with the model's size):
 
 1. **offline**: a reduction trained for the run below (``--count`` static contact
    configurations over the recorded distance, their modes, the static training states, the
@@ -34,8 +36,8 @@ For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study m
 
 The machines are shared and noisy: only the ratios mean anything.
 
-    python benchmarks/mem.py [--mesh coarse|medium|fine] [--duration S] [--count N] [--modes N]
-                             [--road SPEC]
+    python benchmarks/mem.py [--mesh coarse|medium|fine|xfine] [--duration S] [--count N]
+                             [--modes N] [--road SPEC]
                              [--basis-tolerance T] [--sampling-tolerance T] [--folder DIR]
                              [--json FILE] [--figure PNG]
 """
@@ -57,6 +59,7 @@ from matplotlib.figure import Figure
 
 from tiremodels.data import tire_file
 from tiremodels.fetire import FETire
+from tiremodels.fetire.mesh import MESH_DENSITIES, MeshDensity
 from tiremodels.mor import ReducedFETire, ReductionSettings, SnapshotPlan, train_reduction
 from tiremodels.mor.reduced import ProjectedForces, Reduction
 from tiremodels.rigs import Modal, ModalResult, RoadRun, RoadRunResult, StaticLoad, StaticLoadResult
@@ -67,6 +70,9 @@ SPEED = 22.22  # m/s, 80 km/h
 LOAD = 4000.0  # N
 SAMPLE_RATE = 2000.0  # Hz
 START = 2.0  # m
+#: Half the fine mesh's spacing and angle step, one more element layer through the tread and
+#: one more through the cavity: 9018 structural dofs against the fine mesh's 3750.
+XFINE = MeshDensity(0.002, math.radians(1.0), math.radians(30.0), 3, 5)
 
 
 def _reduction(args: argparse.Namespace, full: FETire) -> Reduction:
@@ -210,7 +216,7 @@ def _figure(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--mesh", default="medium", choices=("coarse", "medium", "fine"))
+    parser.add_argument("--mesh", default="medium", choices=(*MESH_DENSITIES, "xfine"))
     parser.add_argument("--duration", type=float, default=0.25)
     parser.add_argument("--count", type=int, default=24)
     parser.add_argument("--modes", type=int, default=20)
@@ -222,7 +228,8 @@ def main() -> None:
     parser.add_argument("--figure", default=None, help="also draw the comparison to this PNG")
     args = parser.parse_args()
 
-    full = FETire.from_tir(tire_file("205/55R16"), mesh=args.mesh)
+    density = XFINE if args.mesh == "xfine" else args.mesh
+    full = FETire.from_tir(tire_file("205/55R16"), mesh=density)
     clock = time.perf_counter()
     reduction = _reduction(args, full)
     offline_here = time.perf_counter() - clock

@@ -17,8 +17,10 @@ from tiremodels.mor import (
     SamplingResult,
     ecsw_lp,
     ecsw_nnls,
+    tangent_training_matrix,
     training_matrix,
 )
+from tiremodels.mor.ecsw import ecsw_per_group
 
 FloatArray = NDArray[np.float64]
 Subset = tuple[dict[str, NDArray[np.int64]], dict[str, FloatArray]]
@@ -334,3 +336,93 @@ def test_bad_training_inputs_raise_naming_the_argument(
     }
     with pytest.raises(ValueError, match=message):
         training_matrix(ring.assembler, **arguments)  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------------------------
+# the nonlinear remainder about a reference state (training_matrix(..., linearised=True))
+# --------------------------------------------------------------------------------------------
+
+
+def test_the_remainder_is_second_order_in_the_step_from_the_reference(ring: Ring) -> None:
+    reference = ring.states[0]
+    step = ring.states[1] - reference
+    sizes = []
+    for scale in (1e-2, 5e-3):
+        G, b, layout = training_matrix(
+            ring.assembler,
+            ring.basis,
+            [reference + scale * step],
+            reference=reference,
+            linearised=True,
+        )
+        increment, _, _ = training_matrix(
+            ring.assembler, ring.basis, [reference + scale * step], reference=reference
+        )
+        # the follower pressure is linear in u: its remainder is round-off
+        pressure = G[:, layout["rubber"] :]
+        assert np.abs(pressure).max() < 1e-9 * np.abs(increment).max()
+        sizes.append(np.linalg.norm(b) / np.linalg.norm(increment.sum(axis=1)))
+    # half the step, a quarter of the remainder against half the increment: the ratio halves
+    assert sizes[1] == pytest.approx(0.5 * sizes[0], rel=0.05)
+    assert sizes[0] < 0.05
+
+
+def test_normalised_remainders_are_scaled_by_their_increments(ring: Ring) -> None:
+    reference = ring.states[0]
+    arguments = {"reference": reference, "normalize": True}
+    _, b_increment, _ = training_matrix(ring.assembler, ring.basis, ring.states[1:], **arguments)
+    _, b, _ = training_matrix(
+        ring.assembler, ring.basis, ring.states[1:], linearised=True, **arguments
+    )
+    n_states = len(ring.states) - 1
+    np.testing.assert_allclose(
+        np.linalg.norm(b_increment.reshape(n_states, -1), axis=1), 1.0, rtol=1e-12
+    )
+    # the same divisor: the remainder is smaller than the increment in every state
+    remainders = np.linalg.norm(b.reshape(n_states, -1), axis=1)
+    assert np.all(remainders < 1.0) and np.all(remainders > 0.0)
+    with pytest.raises(ValueError, match="linearised=True needs the reference"):
+        training_matrix(ring.assembler, ring.basis, ring.states, linearised=True)
+
+
+def test_per_group_sampling_relative_to_a_scale_skips_a_linear_group() -> None:
+    rng = np.random.default_rng(5)
+    nonlinear = rng.normal(size=(30, 3)) @ rng.uniform(0.5, 1.5, size=(3, 40))
+    linear = 1e-14 * rng.normal(size=(30, 40))  # a linear group's remainder: round-off
+    G = np.hstack([nonlinear, linear])
+    b = G.sum(axis=1)
+    scale = 10.0 * float(np.linalg.norm(b))
+    result = ecsw_per_group(G, b, {"nonlinear": 40, "linear": 40}, 1e-6, scale=scale)
+    split = result.per_group({"nonlinear": 40, "linear": 40})
+    assert split["linear"][0].size == 0 and split["nonlinear"][0].size >= 1
+    residual = np.linalg.norm(G[:, result.elements] @ result.weights - b)
+    assert result.relative_residual == pytest.approx(residual / scale)
+    assert result.relative_residual <= 1e-6
+    with pytest.raises(ValueError, match="scale"):
+        ecsw_per_group(G, b, {"nonlinear": 40, "linear": 40}, 1e-6, scale=0.0)
+
+
+def test_tangent_rows_are_the_normalised_modal_stiffness_of_the_directions(ring: Ring) -> None:
+    state, reference = ring.states[2], ring.states[0]
+    directions = ring.basis[:, :3]
+    K = ring.assembler.assemble(state).tangent
+    K_ref = ring.assembler.assemble(reference).tangent
+    assert K is not None and K_ref is not None
+    stiffness = directions.T @ (K @ directions)  # column i: D^T K d_i
+    sizes = np.linalg.norm(stiffness, axis=0)
+    remainder = stiffness - directions.T @ (K_ref @ directions)
+    for base, expected in ((None, stiffness), (reference, remainder)):
+        G, b, layout = tangent_training_matrix(
+            ring.assembler, [state], [directions], reference=base
+        )
+        assert G.shape == (9, 3 * N_THETA)
+        assert layout == {"rubber": 2 * N_THETA, "inflation": N_THETA}
+        np.testing.assert_allclose(
+            b.reshape(3, 3), (expected / sizes).T, atol=1e-9 * np.abs(stiffness / sizes).max()
+        )
+    with pytest.raises(ValueError, match="one per state"):
+        tangent_training_matrix(ring.assembler, ring.states[:2], [directions])
+    with pytest.raises(ValueError, match="no stiffness"):
+        tangent_training_matrix(ring.assembler, [state], [np.zeros_like(directions)])
+    with pytest.raises(ValueError, match=r"directions\[0\] has shape"):
+        tangent_training_matrix(ring.assembler, [state], [directions[:5]])

@@ -15,7 +15,7 @@ import pytest
 from tiremodels.fe.lowrank import LowRankTangent
 from tiremodels.mor import ReducedFETire, Reduction, ReductionMismatchError
 from tiremodels.mor.ecsw import ecsw_per_group
-from tiremodels.mor.reduced import _RimForce
+from tiremodels.mor.reduced import LINEAR_KINDS, ProjectedForces, _RimForce
 from tiremodels.rigs import Modal, RoadRun, StaticLoad
 from tiremodels.road import parse_road_spec
 from tiremodels.signals import correlation
@@ -201,6 +201,7 @@ def test_save_and_load_round_trip(reduced: ReducedFETire, tmp_path) -> None:  # 
     path = reduced.save(tmp_path / "tire.npz")
     loaded = ReducedFETire.load(path)
     assert loaded.reduction.structure_size == reduced.reduction.structure_size
+    assert loaded.reduction.form == reduced.reduction.form == "remainder"
     assert dict(loaded.parameters) == dict(reduced.parameters)
     rig = StaticLoad(loads=(3000.0,))
     np.testing.assert_allclose(
@@ -257,3 +258,56 @@ def test_the_reduced_press_writes_the_full_fields_and_its_road_run_refuses(
                    speed=10.0, load=3000.0, distance=0.05, fields=True)  # fmt: skip
     with pytest.raises(FieldsUnavailableError, match="ReducedFETire does not write fields"):
         reduced.run(road)
+
+
+def test_the_remainder_form_has_the_exact_tangent_at_the_reference(reduced: ReducedFETire) -> None:
+    system = reduced.system
+    assert system.forces.form == "remainder"
+    tangent = system.full.assembler.assemble(system.offset).tangent
+    assert tangent is not None
+    exact = system.V.T @ (tangent @ system.V)
+    _, reduced_tangent = system.forces(np.zeros(system.n_structure))
+    np.testing.assert_allclose(reduced_tangent, exact, atol=1e-9 * np.abs(exact).max())
+
+
+@pytest.mark.parametrize("form", ["increment", "remainder"])
+def test_with_every_element_sampled_both_forms_are_the_galerkin_force(
+    reduced: ReducedFETire, form: str
+) -> None:
+    system = reduced.system
+    assembler = system.full.assembler
+    every = {
+        name: (np.arange(assembler.n_elements(name)), np.ones(assembler.n_elements(name)))
+        for name, group in assembler.groups.items()
+        if group.kind not in LINEAR_KINDS
+    }
+    forces = ProjectedForces(assembler, system.V, every, system.offset, form=form)  # type: ignore[arg-type]
+    direction = np.random.default_rng(3).normal(size=system.n_structure)
+    q = 1e-3 * direction / np.abs(system.V @ direction).max()  # at most 1 mm
+    full = assembler.assemble(system.displacement(q))
+    assert full.tangent is not None
+    expected = system.V.T @ full.residual
+    residual, tangent = forces(q)
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(residual, expected, atol=1e-9 * scale)
+    np.testing.assert_allclose(forces(q, tangent=False)[0], expected, atol=1e-9 * scale)
+    exact = system.V.T @ (full.tangent @ system.V)
+    np.testing.assert_allclose(tangent, exact, atol=1e-9 * np.abs(exact).max())
+
+
+def test_a_reduction_saved_without_a_form_loads_as_increments(
+    reduced: ReducedFETire, tmp_path
+) -> None:  # type: ignore[no-untyped-def]
+    path = reduced.reduction.save(tmp_path / "reduction.npz")
+    with np.load(path) as data:
+        arrays = {key: data[key] for key in data.files if key != "form"}
+    np.savez(path, **arrays)
+    assert Reduction.load(path)[0].form == "increment"
+    with pytest.raises(ValueError, match="form"):
+        ProjectedForces(
+            reduced.system.full.assembler,
+            reduced.system.V,
+            {},
+            reduced.system.offset,
+            form="quadratic",  # type: ignore[arg-type]
+        )

@@ -27,6 +27,7 @@ from tiremodels.data import tire_file
 from tiremodels.fe.contact import contact_length
 from tiremodels.fe.solvers import eigenmodes, gyroscopic_modes
 from tiremodels.fetire.fields import TireFields
+from tiremodels.fetire.mesh import MeshDensity
 from tiremodels.fetire.parameters import PARAMETER_UNITS, default_parameters
 from tiremodels.fetire.system import FETireOptions, LoadedState, RunSample, TireSystem
 from tiremodels.fields import FieldFrame, require_meshio
@@ -144,7 +145,7 @@ class FETire(TireModel):
         cls,
         path: str | os.PathLike[str],
         *,
-        mesh: str = "coarse",
+        mesh: str | MeshDensity = "coarse",
         rim: str = "rigid",
         structure: str = "nonlinear",
         cavity: bool = True,

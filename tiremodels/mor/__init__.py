@@ -7,6 +7,7 @@ from tiremodels.mor.ecsw import SamplingMethod as SamplingMethod
 from tiremodels.mor.ecsw import SamplingResult as SamplingResult
 from tiremodels.mor.ecsw import ecsw_lp as ecsw_lp
 from tiremodels.mor.ecsw import ecsw_nnls as ecsw_nnls
+from tiremodels.mor.ecsw import tangent_training_matrix as tangent_training_matrix
 from tiremodels.mor.ecsw import training_matrix as training_matrix
 from tiremodels.mor.model import ReducedFETire as ReducedFETire
 from tiremodels.mor.model import ReductionMismatchError as ReductionMismatchError

@@ -52,6 +52,7 @@ __all__ = [
     "ecsw_lp",
     "ecsw_nnls",
     "ecsw_per_group",
+    "tangent_training_matrix",
     "training_matrix",
 ]
 
@@ -415,6 +416,7 @@ def training_matrix(
     *,
     normalize: bool = False,
     reference: ArrayLike | None = None,
+    linearised: bool = False,
 ) -> tuple[FloatArray, FloatArray, dict[str, int]]:
     """ECSW training matrix ``G`` and target ``b = G 1`` of an assembler's element groups.
 
@@ -446,6 +448,15 @@ def training_matrix(
         reduced model then evaluates ``V^T r(u_ref) + sum_e xi_e V^T (r_e(u) - r_e(u_ref))``.
         In an inflated, loaded tire the element forces (pressure, membrane tension, prestressed
         rubber) nearly cancel; their increments do not, so the sampling stays accurate.
+    linearised : bool, optional
+        With ``reference``: train the nonlinear remainder of the increments,
+        ``V^T (r_e(u_j) - r_e(u_ref) - K_e(u_ref) (u_j - u_ref))``, for a reduced model that
+        projects the linear part ``V^T K(u_ref) V`` exactly (the ``"remainder"`` form of
+        :class:`~tiremodels.mor.reduced.ProjectedForces`). Where the tire deforms little from
+        ``u_ref`` the remainder vanishes, so few elements away from the contact patch are
+        needed. With ``normalize``, each state's block is divided by the norm of its full
+        force increment (not of the remainder): the increments then have unit norm, and a
+        tolerance relative to ``sqrt(n_states)`` is one relative to the increments.
 
     Returns
     -------
@@ -462,7 +473,8 @@ def training_matrix(
     ValueError
         If the basis or the states do not match the assembler's dofs, a group is unknown or
         repeated, there are no states, or (``normalize``) a state's reduced forces cancel
-        (``||b_j|| <= 1e-12 ||G_j||``, e.g. an equilibrium of the sampled forces alone).
+        (``||b_j|| <= 1e-12 ||G_j||``, e.g. an equilibrium of the sampled forces alone), or
+        ``linearised`` is asked without ``reference``.
     """
     V = np.asarray(basis, dtype=np.float64)
     n_dofs = assembler.n_dofs
@@ -480,6 +492,8 @@ def training_matrix(
     if len(set(names)) != len(names) or not names:
         raise ValueError(f"groups = {names} must name each group once, at least one")
 
+    if linearised and reference is None:
+        raise ValueError("linearised=True needs the reference state the increments start from")
     base: FloatArray | None = None
     if reference is not None:
         base = np.asarray(reference, dtype=np.float64)
@@ -488,6 +502,8 @@ def training_matrix(
 
     k, n_states = V.shape[1], U.shape[0]
     blocks = []
+    increments = np.zeros((n_states, k))  # the full reduced force (increment) of every state
+    increment_sizes = np.zeros(n_states)  # sum over elements of ||V_e^T r_e||^2
     for name in names:
         dofs = assembler.mesh.element_dofs(assembler.groups[name].block)
         projector = V[dofs]  # (ne, n_dof_e, k): the basis rows of every element's dofs
@@ -495,13 +511,22 @@ def training_matrix(
             [assembler.element_arrays(name, u, tangent=False).residual for u in U]
         )  # (n_states, ne, n_dof_e)
         if base is not None:
-            residuals -= assembler.element_arrays(name, base, tangent=False).residual[None]
-        blocks.append(np.einsum("eik,sei->ske", projector, residuals).reshape(k * n_states, -1))
+            at_base = assembler.element_arrays(name, base, tangent=linearised)
+            residuals -= at_base.residual[None]
+        projected = np.einsum("eik,sei->ske", projector, residuals)  # (n_states, k, ne)
+        increments += projected.sum(axis=2)
+        increment_sizes += np.einsum("ske,ske->s", projected, projected)
+        if linearised:
+            assert base is not None and at_base.tangent is not None
+            steps = (U - base[None, :])[:, dofs]  # (n_states, ne, n_dof_e)
+            linear = np.einsum("eij,sej->sei", at_base.tangent, steps)
+            projected -= np.einsum("eik,sei->ske", projector, linear)
+        blocks.append(projected.reshape(k * n_states, -1))
     G = np.concatenate(blocks, axis=1)
     if normalize:
         per_state = G.reshape(n_states, k, -1)
-        forces = np.linalg.norm(per_state.sum(axis=2), axis=1)
-        sizes = np.linalg.norm(per_state, axis=(1, 2))
+        forces = np.linalg.norm(increments, axis=1)
+        sizes = np.sqrt(increment_sizes)
         cancelled = np.flatnonzero(forces <= 1e-12 * sizes)
         if cancelled.size:
             raise ValueError(
@@ -514,12 +539,120 @@ def training_matrix(
     return G, G.sum(axis=1), layout
 
 
+def tangent_training_matrix(
+    assembler: Assembler,
+    states: Sequence[ArrayLike] | ArrayLike,
+    directions: Sequence[ArrayLike],
+    groups: Sequence[str] | None = None,
+    *,
+    reference: ArrayLike | None = None,
+) -> tuple[FloatArray, FloatArray, dict[str, int]]:
+    """ECSW training rows for the tangent: each element's stiffness matrix on given directions.
+
+    At state ``u_j`` with directions ``D_j = [d_j1 .. d_jm]`` (e.g. the lowest modes there),
+    block ``(j, i)`` holds ``G[:, e] = D_j^T K_e(u_j) d_ji``: column ``i`` of element ``e``'s
+    stiffness on the directions, whose sum over the elements is the modal stiffness matrix
+    ``D_j^T K D_j``, the quantity that sets the modal frequencies. With ``reference`` the
+    remainder ``D_j^T (K_e(u_j) - K_e(u_ref)) d_ji``, which is what the sampled elements carry
+    when the linear part about ``u_ref`` is projected exactly (:func:`training_matrix` with
+    ``linearised=True``). Every block is divided by the norm of the whole stiffness column
+    ``||D_j^T K(u_j) d_ji||``: the sampling's error is relative to the stiffness along each
+    direction, and the blocks have unit-norm targets like normalised force increments (stack
+    them under those and sample relative to ``sqrt(number of blocks)``).
+
+    Matching the stiffness on a few directions, not its action on the whole basis, needs far
+    fewer elements: the tire at rest lacks the free-rolling state's centrifugal belt tension,
+    a tangent change all round the tire, which only a small share of the basis feels.
+
+    Parameters
+    ----------
+    assembler : Assembler
+        The full model's element groups.
+    states : sequence of array_like, shape (n_dofs,) each, or array_like (n_states, n_dofs)
+        Displacements ``u_j`` [m] where the tangent is trained.
+    directions : sequence of array_like, shape (n_dofs, m_j) each
+        Directions ``D_j`` [m] at every state, one per column, ``m_j >= 1``.
+    groups : sequence of str, optional
+        Groups to sample, default all, in their order.
+    reference : array_like, shape (n_dofs,), optional
+        ``u_ref`` of the remainder form.
+
+    Returns
+    -------
+    G : ndarray, shape (sum_j m_j^2, n_elements)
+        Training rows [-], block-major in the order of the states and their directions.
+    b : ndarray, shape (sum_j m_j^2,)
+        ``G 1`` [-].
+    layout : dict[str, int]
+        Element count of every group in column order.
+
+    Raises
+    ------
+    ValueError
+        If shapes do not match the assembler's dofs, the directions do not match the states, a
+        group is unknown or repeated, or a direction has no stiffness (``D^T K d = 0``).
+    """
+    n_dofs = assembler.n_dofs
+    U = np.asarray(states, dtype=np.float64)
+    if U.ndim == 1:
+        U = U[None, :]
+    if U.ndim != 2 or U.shape[0] < 1 or U.shape[1] != n_dofs:
+        raise ValueError(f"states has shape {U.shape}, expected (n_states >= 1, {n_dofs})")
+    if len(directions) != U.shape[0]:
+        raise ValueError(
+            f"directions has {len(directions)} entries, expected one per state ({U.shape[0]})"
+        )
+    D = [np.asarray(d, dtype=np.float64) for d in directions]
+    for j, d in enumerate(D):
+        if d.ndim != 2 or d.shape[0] != n_dofs or d.shape[1] < 1:
+            raise ValueError(f"directions[{j}] has shape {d.shape}, expected ({n_dofs}, m >= 1)")
+    names = list(assembler.groups) if groups is None else list(groups)
+    unknown = [name for name in names if name not in assembler.groups]
+    if unknown:
+        raise ValueError(f"groups {unknown} not in the assembler's {sorted(assembler.groups)}")
+    if len(set(names)) != len(names) or not names:
+        raise ValueError(f"groups = {names} must name each group once, at least one")
+    base = None if reference is None else np.asarray(reference, dtype=np.float64)
+    if base is not None and base.shape != (n_dofs,):
+        raise ValueError(f"reference has shape {base.shape}, expected ({n_dofs},)")
+
+    per_state: list[FloatArray] = []  # (m_j, m_j, n_elements) per state: [i, :, e] = D^T K_e d_i
+    for u, d in zip(U, D, strict=True):
+        columns, whole = [], np.zeros((d.shape[1], d.shape[1]))
+        for name in names:
+            dofs = assembler.mesh.element_dofs(assembler.groups[name].block)
+            along = d[dofs]  # (ne, n_dof_e, m)
+            tangent = assembler.element_arrays(name, u).tangent
+            assert tangent is not None
+            stiffness = np.einsum("eki,ekl,elj->jie", along, tangent, along, optimize=True)
+            whole += stiffness.sum(axis=2)
+            if base is not None:
+                at_base = assembler.element_arrays(name, base).tangent
+                assert at_base is not None
+                stiffness -= np.einsum("eki,ekl,elj->jie", along, at_base, along, optimize=True)
+            columns.append(stiffness)
+        sizes = np.linalg.norm(whole, axis=1)  # ||D^T K d_i|| for every direction i
+        scale = np.abs(whole).max()
+        flat = np.flatnonzero(sizes <= 1e-12 * scale) if scale > 0.0 else np.arange(sizes.size)
+        if flat.size:
+            raise ValueError(
+                f"directions[{len(per_state)}] columns {flat.tolist()} have no stiffness "
+                "(D^T K d = 0)"
+            )
+        per_state.append(np.concatenate(columns, axis=2) / sizes[:, None, None])
+    G = np.concatenate([block.reshape(-1, block.shape[2]) for block in per_state])
+    layout = {name: assembler.n_elements(name) for name in names}
+    return G, G.sum(axis=1), layout
+
+
 def ecsw_per_group(
     G: ArrayLike,
     b: ArrayLike,
     layout: Mapping[str, int],
     tolerance: float,
     method: SamplingMethod = "nnls",
+    *,
+    scale: float | None = None,
 ) -> SamplingResult:
     """Sample every element group on its own target, so the groups cannot trade errors.
 
@@ -540,11 +673,17 @@ def ecsw_per_group(
         ``tau`` > 0 [-].
     method : {"nnls", "lp"}
         Solver of each group's problem.
+    scale : float, optional
+        The norm ``tau`` is relative to, in place of ``||b||`` (e.g. ``sqrt(n_states)``, the
+        norm of the normalised force increments, when ``G`` holds their nonlinear remainders:
+        ``training_matrix(..., linearised=True)``). A group whose target is below
+        ``1e-9 scale`` (a force linear in ``u``, whose remainder is round-off) gets no element.
 
     Returns
     -------
     SamplingResult
-        The union over the groups, in the global column numbering; ``iterations`` summed.
+        The union over the groups, in the global column numbering; ``iterations`` summed;
+        ``relative_residual`` relative to ``scale``.
     """
     start_time = time.perf_counter()
     matrix, rhs = _check_problem(G, b)
@@ -552,7 +691,7 @@ def ecsw_per_group(
     counts = list(layout.values())
     if sum(counts) != matrix.shape[1]:
         raise ValueError(f"layout {dict(layout)} does not add up to {matrix.shape[1]} columns")
-    norm_b = float(np.linalg.norm(rhs))
+    norm_b = float(np.linalg.norm(rhs)) if scale is None else require_positive("scale", scale)
     solve = ecsw_nnls if method == "nnls" else ecsw_lp
     elements, weights = [], []
     iterations = 0
@@ -561,7 +700,7 @@ def ecsw_per_group(
         block = matrix[:, offset : offset + count]
         target = block.sum(axis=1)
         size = float(np.linalg.norm(target))
-        if size > 0.0 and count > 0:
+        if size > 1e-9 * norm_b and count > 0:
             relative = min(tau * norm_b / (len(counts) * size), 0.5)
             result = solve(block, target, relative)
             elements.append(result.elements + offset)

@@ -12,7 +12,8 @@ ECSW sum over the sampled elements only (:mod:`tiremodels.mor.ecsw`),
 
     f_r(q) = sum_{e sampled} xi_e V_e^T r_e(u_0 + V_s q),   K_r = sum xi_e V_e^T K_e V_e,
 
-each group evaluated by the FE core's subset kernels
+plus the exact projection of the linear part about ``u_0`` in the ``"remainder"`` form (the
+default of training, :class:`ProjectedForces`), each group evaluated by the FE core's subset kernels
 (:meth:`~tiremodels.fe.assembly.Assembler.element_arrays`). The penalty contact stays on every
 potential contact node: it is evaluated on the contact window's nodes and their surface
 neighbours only (``u_c = u_0,c + V_c q``) and projected with ``V_c``. The axle force is the
@@ -32,7 +33,7 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple, cast
+from typing import Any, Literal, NamedTuple, cast
 
 import numpy as np
 import scipy.sparse as sp
@@ -64,6 +65,11 @@ IntArray = NDArray[np.int64]
 #: Format tag of a saved reduction file.
 FILE_FORMAT = "tiremodels-reduction-1"
 
+#: What the sampled elements approximate: the force increments from ``u_0``, or their
+#: nonlinear remainder about the exactly projected linear part (:class:`ProjectedForces`).
+SamplingForm = Literal["increment", "remainder"]
+SAMPLING_FORMS: tuple[SamplingForm, ...] = ("increment", "remainder")
+
 
 @dataclass(frozen=True, eq=False)
 class Reduction:
@@ -82,6 +88,9 @@ class Reduction:
         evaluated on all its elements with weight 1.
     info : Mapping[str, Any]
         How it was trained (plan, tolerances, sizes, offline wall times), JSON-serialisable.
+    form : {"increment", "remainder"}
+        What the sampling weights were trained on (:class:`ProjectedForces`); files written
+        before the remainder form existed load as ``"increment"``.
     """
 
     offset: FloatArray
@@ -89,8 +98,11 @@ class Reduction:
     cavity_basis: FloatArray
     sampled: Mapping[str, tuple[IntArray, FloatArray]]
     info: Mapping[str, Any] = field(default_factory=dict)
+    form: SamplingForm = "increment"
 
     def __post_init__(self) -> None:
+        if self.form not in SAMPLING_FORMS:
+            raise ValueError(f"form = {self.form!r} must be one of {SAMPLING_FORMS}")
         n_s = np.shape(self.structure_basis)[0]
         if np.shape(self.offset) != (n_s,):
             raise ValueError(
@@ -134,6 +146,7 @@ class Reduction:
             "cavity_basis": self.cavity_basis,
             "groups": np.array(list(self.sampled), dtype=str),
             "info": np.array(json.dumps(dict(self.info), default=str)),
+            "form": np.array(self.form),
             "model": np.frombuffer(model_blob, dtype=np.uint8),
         }
         for name, (elements, weights) in self.sampled.items():
@@ -171,6 +184,7 @@ class Reduction:
                 cavity_basis=data["cavity_basis"],
                 sampled=sampled,
                 info=json.loads(str(data["info"])),
+                form=cast(SamplingForm, str(data["form"])) if "form" in data else "increment",
             )
             blob = data["model"].tobytes()
         return reduction, blob
@@ -197,14 +211,25 @@ LINEAR_KINDS = ("spring",)
 class ProjectedForces:
     """The reduced internal force ``f_r(q)`` and tangent ``K_r(q)`` over the sampled elements.
 
-    With ``u = u_ref + V q``,
+    With ``u = u_ref + V q``, in the ``"increment"`` form
 
         f_r(q) = V^T r(u_ref) + sum_e xi_e V_e^T (r_e(u) - r_e(u_ref)) + K_lin q
 
     over the sampled elements of the nonlinear groups (ECSW weights ``xi`` trained on the force
     increments, :func:`~tiremodels.mor.ecsw.training_matrix` with ``reference``), and the exact
-    projection ``K_lin = V^T K V`` of the linear groups (:data:`LINEAR_KINDS`). The constant
-    ``V^T r(u_ref)`` comes from one full residual.
+    projection ``K_lin = V^T K V`` of the linear groups (:data:`LINEAR_KINDS`). In the
+    ``"remainder"`` form the linear part of every group about ``u_ref`` is projected exactly
+    and the sampled elements carry only the nonlinear remainder (weights trained with
+    ``linearised=True``):
+
+        f_r(q) = V^T r(u_ref) + V^T K(u_ref) V q
+                 + sum_e xi_e V_e^T (r_e(u) - r_e(u_ref) - K_e(u_ref) V_e q)
+
+    The remainder vanishes where the tire deforms little from ``u_ref``, away from the contact
+    patch, so far fewer elements are sampled; the tangent at ``u_ref`` is exact. Both forms
+    evaluate ``sum_e xi_e V_e^T r_e(u)`` online, plus a constant vector and a constant
+    ``(k, k)`` matrix: ``V^T r(u_ref)`` comes from one full residual, ``V^T K(u_ref) V`` from
+    one full tangent.
 
     Parameters
     ----------
@@ -222,6 +247,8 @@ class ProjectedForces:
         the compiled kernels of :mod:`tiremodels.fe.compiled` for the groups they cover
         (default); False keeps the NumPy kernels throughout. Both give the same residual to
         round-off; the tangent always comes from the NumPy kernels.
+    form : {"increment", "remainder"}, optional
+        What the weights were trained on (:attr:`Reduction.form`).
     """
 
     def __init__(
@@ -232,9 +259,13 @@ class ProjectedForces:
         reference: FloatArray,
         *,
         compiled: bool = True,
+        form: SamplingForm = "increment",
     ) -> None:
+        if form not in SAMPLING_FORMS:
+            raise ValueError(f"form = {form!r} must be one of {SAMPLING_FORMS}")
         self.assembler = assembler
         self.compiled = compiled
+        self.form = form
         self._fast: _CompiledPart | None = None
         self._pattern: _TangentPattern | None = None
         self.size = k = int(basis.shape[1])
@@ -266,14 +297,25 @@ class ProjectedForces:
             parts.append(_Part(name, elements, local, weighted))
             self.sampled_weights[name] = weights
         self.parts = tuple(parts)
-        self.correction = self._constant(assembler)
+        self._linear_groups = self.linear
+        self.correction, self.linear = self._affine(assembler)
 
-    def _constant(self, assembler: Assembler) -> FloatArray:
-        """``V^T r(u_ref) - sum_e xi_e V_e^T r_e(u_ref)`` for the given element groups."""
-        exact = self.basis.T @ assembler.assemble(self.reference, tangent=False).residual
-        sampled, _ = self._sampled(self.reference, tangent=False, assembler=assembler)
-        result: FloatArray = exact - sampled
-        return result
+    def _affine(self, assembler: Assembler) -> tuple[FloatArray, FloatArray]:
+        """The constant vector and matrix added to the sampled sum, for the given groups.
+
+        ``c = V^T r(u_ref) - sum_e xi_e V_e^T r_e(u_ref)`` and, in the increment form,
+        ``K_lin``; in the remainder form ``V^T K(u_ref) V - sum_e xi_e V_e^T K_e(u_ref) V_e``.
+        """
+        remainder = self.form == "remainder"
+        full = assembler.assemble(self.reference, tangent=remainder)
+        sampled, stiffness = self._sampled(self.reference, tangent=remainder, assembler=assembler)
+        constant: FloatArray = self.basis.T @ full.residual - sampled
+        if not remainder:
+            return constant, self._linear_groups
+        assert full.tangent is not None
+        exact = self.basis.T @ np.asarray(full.tangent @ self.basis)
+        linear: FloatArray = exact - stiffness
+        return constant, linear
 
     @property
     def n_elements(self) -> int:
@@ -292,8 +334,10 @@ class ProjectedForces:
             return self._compiled_residual(q) + self.correction + self.linear @ q, self.linear
         u = self.reference + self.basis @ q
         residual, stiffness = self._sampled(u, tangent=tangent, assembler=assembler)
-        constant = self.correction if assembler is None else self._constant(assembler)
-        return residual + constant + self.linear @ q, stiffness + self.linear
+        constant, linear = (
+            (self.correction, self.linear) if assembler is None else self._affine(assembler)
+        )
+        return residual + constant + linear @ q, stiffness + linear
 
     def _compiled_residual(self, q: FloatArray) -> FloatArray:
         """``sum_e xi_e V_e^T r_e(u_ref + V q)``: compiled groups in one call, the rest in NumPy."""
@@ -602,7 +646,12 @@ class ReducedSystem(SteadyStates):
         self._mass_basis = full.mass @ V
         self.mass: FloatArray = V.T @ self._mass_basis
         self.forces = ProjectedForces(
-            full.assembler, V, reduction.sampled, reduction.offset, compiled=compiled
+            full.assembler,
+            V,
+            reduction.sampled,
+            reduction.offset,
+            compiled=compiled,
+            form=reduction.form,
         )
         self.reuse_tangent = reuse_tangent
         self.ale = _ReducedAle(full, V, self.offset)

@@ -9,9 +9,12 @@ Offline, in four stages whose wall times are kept in :attr:`Reduction.info`:
 3. **basis** (:func:`~tiremodels.mor.basis.mass_orthonormal_basis`): ``V_s`` from the reference
    state, the configurations and static states relative to it and all structural modes; ``V_a``
    from all cavity modes;
-4. **sampling** (:mod:`tiremodels.mor.ecsw`): element weights trained on the internal forces of
-   the configurations, the static states and the reference state perturbed along its lowest
-   modes (which trains the tangent the dynamics needs).
+4. **sampling** (:mod:`tiremodels.mor.ecsw`): element weights trained on the nonlinear
+   remainder of the internal force increments of the configurations and the static states
+   (default; the linear part about the reference is projected exactly) and on the remainder
+   of the tangent along the lowest modes of the static states; or, in the increment form, on
+   the increments themselves with the reference state perturbed along its lowest modes as
+   well (which trains the tangent the dynamics needs).
 
 Equations: ``docs/theory/mem.md``.
 """
@@ -35,8 +38,8 @@ from tiremodels._validation import require_positive
 from tiremodels.fe.solvers import eigenmodes
 from tiremodels.fetire.model import FETire
 from tiremodels.mor.basis import mass_orthonormal_basis
-from tiremodels.mor.ecsw import ecsw_per_group, training_matrix
-from tiremodels.mor.reduced import LINEAR_KINDS, Reduction
+from tiremodels.mor.ecsw import ecsw_per_group, tangent_training_matrix, training_matrix
+from tiremodels.mor.reduced import LINEAR_KINDS, SAMPLING_FORMS, Reduction, SamplingForm
 from tiremodels.mor.snapshots import SnapshotPlan, compute_snapshots
 from tiremodels.road import FlatRoad
 
@@ -66,8 +69,22 @@ class ReductionSettings:
         ECSW solver: greedy sparse NNLS or the L1 linear program (HiGHS).
     static_loads : tuple of float
         Loads [N] of the static training states, as multiples of the plan's load.
-    perturbed_modes : int
-        Lowest modes of the reference state along which perturbed states train the sampling.
+    form : {"remainder", "increment"}
+        What the sampled elements approximate (:class:`~tiremodels.mor.reduced.ProjectedForces`):
+        the nonlinear remainder about the exactly projected linear part at the free-rolling
+        state (default: on the medium mesh 299 elements instead of 541 at ``tau = 1e-2``,
+        ``docs/theory/mem.md`` section 3.2), or the whole force increments.
+    perturbed_modes : int or None
+        Lowest modes of the reference state along which perturbed states train the sampling;
+        ``None``: 12 in the increment form, 0 in the remainder form (whose tangent at the
+        reference is exact, and whose remainder along a 1 mm mode is second order).
+    tangent_modes : int or None
+        Lowest modes of every static state (inflated, pressed) along which the sampled
+        tangent is trained (:func:`~tiremodels.mor.ecsw.tangent_training_matrix`), relative to
+        the stiffness along each mode; ``None``: 0 in the increment form, 25 in the remainder
+        form. At rest the tire lacks the free-rolling state's centrifugal belt tension, so its
+        tangent differs from the reference's all round the tire: without these rows the
+        remainder form misses it (a 4.6 % modal error on the medium mesh, 0.47 % with them).
     perturbation : float
         Largest displacement [m] of a perturbed training state.
     exact_inflated_modes : bool
@@ -82,7 +99,9 @@ class ReductionSettings:
     sampling_tolerance: float = 2e-3
     method: Literal["nnls", "lp"] = "nnls"
     static_loads: tuple[float, ...] = (0.5, 1.0, 1.5)
-    perturbed_modes: int = 12
+    form: SamplingForm = "remainder"
+    perturbed_modes: int | None = None
+    tangent_modes: int | None = None
     perturbation: float = 1e-3
     exact_inflated_modes: bool = False
 
@@ -97,8 +116,28 @@ class ReductionSettings:
             raise ValueError(f"method = {self.method!r} must be 'nnls' or 'lp'")
         if any(not factor > 0.0 for factor in self.static_loads):
             raise ValueError(f"static_loads = {self.static_loads} must all be > 0")
-        if self.perturbed_modes < 0:
-            raise ValueError(f"perturbed_modes = {self.perturbed_modes} must be >= 0")
+        if self.form not in SAMPLING_FORMS:
+            raise ValueError(f"form = {self.form!r} must be one of {SAMPLING_FORMS}")
+        for name in ("perturbed_modes", "tangent_modes"):
+            value = getattr(self, name)
+            if value is not None and (
+                isinstance(value, bool) or not isinstance(value, int) or value < 0
+            ):
+                raise ValueError(f"{name} = {value!r} must be None or an integer >= 0")
+
+    @property
+    def perturbed_mode_count(self) -> int:
+        """Modes along which perturbed states are trained (``perturbed_modes`` resolved)."""
+        if self.perturbed_modes is not None:
+            return self.perturbed_modes
+        return 12 if self.form == "increment" else 0
+
+    @property
+    def tangent_mode_count(self) -> int:
+        """Modes per static state along which the tangent is trained (resolved)."""
+        if self.tangent_modes is not None:
+            return self.tangent_modes
+        return 0 if self.form == "increment" else 25
 
 
 def _static_training(
@@ -221,8 +260,8 @@ def train_reduction(
 
     clock = time.perf_counter()
     training = [snapshots.displacements.T, static["states"].T]
-    if settings.perturbed_modes:
-        count = min(settings.perturbed_modes, snapshots.structural_modes.shape[1])
+    if settings.perturbed_mode_count:
+        count = min(settings.perturbed_mode_count, snapshots.structural_modes.shape[1])
         shapes = snapshots.structural_modes[:, :count]
         scale = settings.perturbation / np.max(np.abs(shapes), axis=0)
         training += [
@@ -237,10 +276,39 @@ def train_reduction(
     nonlinear = [
         name for name, group in system.assembler.groups.items() if group.kind not in LINEAR_KINDS
     ]
+    remainder = settings.form == "remainder"
     G, b, layout = training_matrix(
-        system.assembler, basis.vectors, states, nonlinear, normalize=True, reference=reference
+        system.assembler,
+        basis.vectors,
+        states,
+        nonlinear,
+        normalize=True,
+        reference=reference,
+        linearised=remainder,
     )
-    sampling = ecsw_per_group(G, b, layout, settings.sampling_tolerance, settings.method)
+    blocks = states.shape[0]
+    count = min(settings.tangent_mode_count, plan.modes)
+    if count:
+        static_states = static["states"].T
+        per_state = static["modes"].shape[1] // static_states.shape[0]
+        directions = [
+            static["modes"][:, j * per_state : j * per_state + count]
+            for j in range(static_states.shape[0])
+        ]
+        G_t, b_t, _ = tangent_training_matrix(
+            system.assembler,
+            static_states,
+            directions,
+            nonlinear,
+            reference=reference if remainder else None,
+        )
+        G, b = np.concatenate([G, G_t]), np.concatenate([b, b_t])
+        blocks += count * static_states.shape[0]
+    # normalised, every block's force increment (or tangent action) has unit norm: tau is
+    # relative to them
+    sampling = ecsw_per_group(
+        G, b, layout, settings.sampling_tolerance, settings.method, scale=math.sqrt(blocks)
+    )
     timings["sampling"] = time.perf_counter() - clock
     sampled = sampling.per_group(layout)
     total_elements = int(sum(system.assembler.n_elements(name) for name in system.assembler.groups))
@@ -255,6 +323,7 @@ def train_reduction(
         "sampled_elements": sampling.n_elements,
         "sampling_residual": sampling.relative_residual,
         "training_states": int(states.shape[0]),
+        "tangent_training_blocks": int(blocks - states.shape[0]),
         "configurations": int(snapshots.displacements.shape[1]),
         "wall_time": timings,
         "model": model.describe(),
@@ -266,6 +335,7 @@ def train_reduction(
         cavity_basis=cavity_basis,
         sampled=sampled,
         info=info,
+        form=settings.form,
     )
     reduction.save(root / "reduction.npz", pickle.dumps(model))
     logger.info(
