@@ -71,7 +71,7 @@ LOAD = 4000.0  # N
 SAMPLE_RATE = 2000.0  # Hz
 START = 2.0  # m
 #: Half the fine mesh's spacing and angle step, one more element layer through the tread and
-#: one more through the cavity: 9018 structural dofs against the fine mesh's 3750.
+#: one more through the cavity: 9018 dofs (6012 structural) against the fine mesh's 3750 (2500).
 XFINE = MeshDensity(0.002, math.radians(1.0), math.radians(30.0), 3, 5)
 
 

@@ -311,3 +311,90 @@ def test_a_reduction_saved_without_a_form_loads_as_increments(
             reduced.system.offset,
             form="quadratic",  # type: ignore[arg-type]
         )
+
+
+def test_the_remainder_form_with_another_assembler_is_its_formula(
+    reduced: ReducedFETire,
+) -> None:
+    """Half weights on every element, a halved inflation pressure: the remainder formula of
+    ``docs/theory/mem.md`` section 3.2 written out element by element."""
+    system = reduced.system
+    V, u0 = system.V, system.offset
+    assembler = system.full.assembler
+    nonlinear = [n for n, g in assembler.groups.items() if g.kind not in LINEAR_KINDS]
+    half = {n: (np.arange(assembler.n_elements(n)), np.full(assembler.n_elements(n), 0.5))
+            for n in nonlinear}  # fmt: skip
+    forces = ProjectedForces(assembler, V, half, u0, form="remainder")
+    scaled = system.full.with_pressure(0.5)
+    direction = np.random.default_rng(5).normal(size=system.n_structure)
+    q = 1e-3 * direction / np.abs(V @ direction).max()
+    u = u0 + V @ q
+    at_reference = scaled.assemble(u0)
+    assert at_reference.tangent is not None
+    expected = V.T @ at_reference.residual + V.T @ (at_reference.tangent @ (V @ q))
+    expected_tangent = V.T @ (at_reference.tangent @ V)
+    for name in nonlinear:
+        dofs = assembler.mesh.element_dofs(assembler.groups[name].block)
+        now = scaled.element_arrays(name, u, tangent=True)
+        then = scaled.element_arrays(name, u0, tangent=True)
+        assert now.tangent is not None and then.tangent is not None
+        local = V[dofs]  # (elements, element dofs, k)
+        step = np.einsum("eij,ej->ei", then.tangent, (u - u0)[dofs])
+        remainder = now.residual - then.residual - step
+        expected += 0.5 * np.einsum("eik,ei->k", local, remainder)
+        change = now.tangent - then.tangent
+        expected_tangent += 0.5 * np.einsum("eik,eij,ejl->kl", local, change, local)
+    residual, tangent = forces(q, assembler=scaled)
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(residual, expected, atol=1e-9 * scale)
+    np.testing.assert_allclose(
+        tangent, expected_tangent, atol=1e-9 * np.abs(expected_tangent).max()
+    )
+    # the constant terms are kept for the same assembler object, and made anew for another
+    np.testing.assert_array_equal(forces(q, assembler=scaled)[0], residual)
+    other = forces(q, assembler=system.full.with_pressure(1.0))[0]
+    np.testing.assert_allclose(other, forces(q)[0], atol=1e-9 * scale)
+    assert np.abs(other - residual).max() > 1e-3 * scale
+
+
+def test_a_reduction_file_with_an_unknown_form_is_refused(reduced: ReducedFETire, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    path = reduced.reduction.save(tmp_path / "reduction.npz")
+    with np.load(path) as data:
+        arrays = {key: data[key] for key in data.files}
+    arrays["form"] = np.array("quadratic")
+    np.savez(path, **arrays)
+    with pytest.raises(ValueError, match=r"reduction\.npz: form = 'quadratic' must be one of"):
+        Reduction.load(path)
+
+
+def test_training_adds_the_tangent_rows_of_every_static_state(reduced: ReducedFETire) -> None:
+    info = reduced.reduction.info
+    # the example plan computes 20 modes per static state: 20 of the default 25 are trained
+    assert info["settings"]["form"] == "remainder"
+    assert info["tangent_modes_per_state"] == 20
+    static_states = 1 + len(info["settings"]["static_loads"])  # inflated, then pressed
+    assert info["tangent_training_blocks"] == 20 * static_states
+    assert "inflation" not in reduced.reduction.sampled or (
+        reduced.reduction.sampled["inflation"][0].size == 0
+    )
+
+
+def test_reduction_settings_resolve_and_check_the_form_options() -> None:
+    from tiremodels.mor import ReductionSettings
+
+    default = ReductionSettings()
+    assert (default.form, default.perturbed_mode_count, default.tangent_mode_count) == (
+        "remainder", 0, 25,
+    )  # fmt: skip
+    legacy = ReductionSettings(form="increment")
+    assert (legacy.perturbed_mode_count, legacy.tangent_mode_count) == (12, 0)
+    given = ReductionSettings(tangent_modes=np.int64(3))  # type: ignore[arg-type]
+    assert given.tangent_modes == 3 and type(given.tangent_modes) is int
+    with pytest.raises(ValueError, match=r"tangent_modes = -1 must be None or an integer >= 0"):
+        ReductionSettings(tangent_modes=-1)
+    with pytest.raises(ValueError, match=r"perturbed_modes = 2\.5 must be None or an integer"):
+        ReductionSettings(perturbed_modes=2.5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"perturbed_modes = True"):
+        ReductionSettings(perturbed_modes=True)
+    with pytest.raises(ValueError, match=r"form = 'quadratic' must be one of"):
+        ReductionSettings(form="quadratic")  # type: ignore[arg-type]

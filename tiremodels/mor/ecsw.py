@@ -557,8 +557,11 @@ def tangent_training_matrix(
     when the linear part about ``u_ref`` is projected exactly (:func:`training_matrix` with
     ``linearised=True``). Every block is divided by the norm of the whole stiffness column
     ``||D_j^T K(u_j) d_ji||``: the sampling's error is relative to the stiffness along each
-    direction, and the blocks have unit-norm targets like normalised force increments (stack
-    them under those and sample relative to ``sqrt(number of blocks)``).
+    direction. Without ``reference`` the blocks then have unit-norm targets; with it their
+    targets are the remainders relative to the whole stiffness (below 1), as
+    :func:`training_matrix` with ``linearised=True`` divides remainders by whole increments.
+    Stacked under those, a tolerance relative to ``sqrt(number of blocks)`` is then relative
+    to the root-sum-square of the whole quantities (``ecsw_per_group(..., scale=...)``).
 
     Matching the stiffness on a few directions, not its action on the whole basis, needs far
     fewer elements: the tire at rest lacks the free-rolling state's centrifugal belt tension,

@@ -166,7 +166,7 @@ class Reduction:
         FileNotFoundError
             If the file does not exist.
         ValueError
-            If it is not a reduction file of this format.
+            If it is not a reduction file of this format, or names an unknown sampling form.
         """
         source = Path(path)
         if not source.is_file():
@@ -178,13 +178,19 @@ class Reduction:
                 str(name): (data[f"elements__{name}"], data[f"weights__{name}"])
                 for name in data["groups"]
             }
+            form = str(data["form"]) if "form" in data else "increment"
+            if form not in SAMPLING_FORMS:
+                raise ValueError(
+                    f"{source}: form = {form!r} must be one of {SAMPLING_FORMS} (a file written "
+                    "by a newer tiremodels?)"
+                )
             reduction = cls(
                 offset=data["offset"],
                 structure_basis=data["structure_basis"],
                 cavity_basis=data["cavity_basis"],
                 sampled=sampled,
                 info=json.loads(str(data["info"])),
-                form=cast(SamplingForm, str(data["form"])) if "form" in data else "increment",
+                form=form,
             )
             blob = data["model"].tobytes()
         return reduction, blob
@@ -299,6 +305,10 @@ class ProjectedForces:
         self.parts = tuple(parts)
         self._linear_groups = self.linear
         self.correction, self.linear = self._affine(assembler)
+        # the constant and matrix of the last other assembler (a scaled inflation pressure),
+        # kept while the caller hands the same object again (a full residual, and in the
+        # remainder form a full tangent and V^T K V, per assembler, not per evaluation)
+        self._other: tuple[Assembler, tuple[FloatArray, FloatArray]] | None = None
 
     def _affine(self, assembler: Assembler) -> tuple[FloatArray, FloatArray]:
         """The constant vector and matrix added to the sampled sum, for the given groups.
@@ -328,15 +338,20 @@ class ProjectedForces:
         """Reduced residual [N] and tangent [N/m] at the reduced coordinates ``q``.
 
         With another ``assembler`` (e.g. a scaled inflation pressure) the constant
-        ``V^T r(u_ref)`` is computed anew for it.
+        ``V^T r(u_ref) - sum_e xi_e V_e^T r_e(u_ref)`` is computed anew for it, and in the
+        remainder form the matrix ``V^T K(u_ref) V - sum_e xi_e V_e^T K_e(u_ref) V_e`` too:
+        once per assembler object, kept while the same one comes again.
         """
         if not tangent and assembler is None and self.compiled:
             return self._compiled_residual(q) + self.correction + self.linear @ q, self.linear
         u = self.reference + self.basis @ q
         residual, stiffness = self._sampled(u, tangent=tangent, assembler=assembler)
-        constant, linear = (
-            (self.correction, self.linear) if assembler is None else self._affine(assembler)
-        )
+        if assembler is None:
+            constant, linear = self.correction, self.linear
+        else:
+            if self._other is None or self._other[0] is not assembler:
+                self._other = (assembler, self._affine(assembler))
+            constant, linear = self._other[1]
         return residual + constant + linear @ q, stiffness + linear
 
     def _compiled_residual(self, q: FloatArray) -> FloatArray:
@@ -866,9 +881,13 @@ class ReducedSystem(SteadyStates):
     def inflated(self) -> FloatArray:
         """Reduced coordinates of the inflated, unloaded tire at rest (cached)."""
         if self._inflated is None:
+            # one assembler per load factor: the forces keep its constant terms by identity
+            assemblers: dict[float, Assembler] = {}
 
             def system(q: FloatArray, factor: float) -> tuple[FloatArray, FloatArray]:
-                return self.forces(q, assembler=self.full.with_pressure(factor))
+                if factor not in assemblers:
+                    assemblers[factor] = self.full.with_pressure(factor)
+                return self.forces(q, assembler=assemblers[factor])
 
             start = self.coordinates(np.zeros(self.full.n_structure))
             self._inflated = load_stepping(system, start, steps=2, tolerance=self.options.tolerance)

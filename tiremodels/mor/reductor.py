@@ -82,9 +82,11 @@ class ReductionSettings:
         Lowest modes of every static state (inflated, pressed) along which the sampled
         tangent is trained (:func:`~tiremodels.mor.ecsw.tangent_training_matrix`), relative to
         the stiffness along each mode; ``None``: 0 in the increment form, 25 in the remainder
-        form. At rest the tire lacks the free-rolling state's centrifugal belt tension, so its
-        tangent differs from the reference's all round the tire: without these rows the
-        remainder form misses it (a 4.6 % modal error on the medium mesh, 0.47 % with them).
+        form. At most the modes computed per static state (the plan's ``modes``: a study's
+        default of 20 trains 20; ``info["tangent_modes_per_state"]`` records the count). At
+        rest the tire lacks the free-rolling state's centrifugal belt tension, so its tangent
+        differs from the reference's all round the tire: without these rows the remainder form
+        misses it (a 4.6 % modal error on the medium mesh, 0.47 % with them).
     perturbation : float
         Largest displacement [m] of a perturbed training state.
     exact_inflated_modes : bool
@@ -120,10 +122,11 @@ class ReductionSettings:
             raise ValueError(f"form = {self.form!r} must be one of {SAMPLING_FORMS}")
         for name in ("perturbed_modes", "tangent_modes"):
             value = getattr(self, name)
-            if value is not None and (
-                isinstance(value, bool) or not isinstance(value, int) or value < 0
-            ):
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
                 raise ValueError(f"{name} = {value!r} must be None or an integer >= 0")
+            object.__setattr__(self, name, int(value))  # a NumPy integer as a plain int
 
     @property
     def perturbed_mode_count(self) -> int:
@@ -287,10 +290,10 @@ def train_reduction(
         linearised=remainder,
     )
     blocks = states.shape[0]
-    count = min(settings.tangent_mode_count, plan.modes)
+    static_states = static["states"].T
+    per_state = static["modes"].shape[1] // static_states.shape[0]  # modes kept per state
+    count = min(settings.tangent_mode_count, per_state)
     if count:
-        static_states = static["states"].T
-        per_state = static["modes"].shape[1] // static_states.shape[0]
         directions = [
             static["modes"][:, j * per_state : j * per_state + count]
             for j in range(static_states.shape[0])
@@ -304,8 +307,8 @@ def train_reduction(
         )
         G, b = np.concatenate([G, G_t]), np.concatenate([b, b_t])
         blocks += count * static_states.shape[0]
-    # normalised, every block's force increment (or tangent action) has unit norm: tau is
-    # relative to them
+    # each force block is divided by its state's whole increment, each tangent block by the
+    # whole stiffness along its mode: tau is relative to the root-sum-square of those units
     sampling = ecsw_per_group(
         G, b, layout, settings.sampling_tolerance, settings.method, scale=math.sqrt(blocks)
     )
@@ -324,6 +327,7 @@ def train_reduction(
         "sampling_residual": sampling.relative_residual,
         "training_states": int(states.shape[0]),
         "tangent_training_blocks": int(blocks - states.shape[0]),
+        "tangent_modes_per_state": int(count),
         "configurations": int(snapshots.displacements.shape[1]),
         "wall_time": timings,
         "model": model.describe(),
