@@ -77,6 +77,15 @@ def test_the_reduction_table_is_parsed_with_clear_errors() -> None:
         parse_training({"road": "bump:1"}, "s.toml")
     with pytest.raises(ValueError, match=r"basis_tolerance = 2.0 must be in \(0, 1\)"):
         parse_training({"basis_tolerance": 2.0}, "s.toml")
+    assert parse_training({}, "s.toml").settings().form == "remainder"
+    legacy = parse_training({"form": "increment"}, "s.toml").settings()
+    assert (legacy.form, legacy.perturbed_mode_count, legacy.tangent_mode_count) == (
+        "increment", 12, 0,
+    )  # fmt: skip
+    with pytest.raises(ValueError, match=r"s.toml: reduction: form = 'linear' must be one of"):
+        parse_training({"form": "linear"}, "s.toml")
+    with pytest.raises(ValueError, match=r"reduction.form = 2 must be a string"):
+        parse_training({"form": 2}, "s.toml")
     plan = TrainingSpec(count=4).plan(
         road="flat", speed_kph=36.0, load=3000.0, start=1.0, distance=2.0, sample_rate=1000.0
     )

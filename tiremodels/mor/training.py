@@ -17,8 +17,9 @@ Fields of ``[reduction]`` (all optional; the plan defaults to the study's own ro
     the rig's start over the distance the run covers on a road without one.
 ``count``, ``modes``, ``cavity_modes``
     Configurations and modes per configuration (:class:`~tiremodels.mor.snapshots.SnapshotPlan`).
-``basis_tolerance``, ``cavity_tolerance``, ``sampling_tolerance``, ``method``
-    :class:`~tiremodels.mor.reductor.ReductionSettings`.
+``basis_tolerance``, ``cavity_tolerance``, ``sampling_tolerance``, ``method``, ``form``
+    :class:`~tiremodels.mor.reductor.ReductionSettings`; ``form = "increment"`` samples the
+    whole force increments as before decision 0024 (default ``"remainder"``).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from typing import Any, Literal
 
 from tiremodels._validation import require_count
 from tiremodels.doe.runner import canonical_json
+from tiremodels.mor.reduced import SamplingForm
 from tiremodels.mor.reductor import ReductionSettings, train_reduction
 from tiremodels.mor.snapshots import SnapshotPlan
 from tiremodels.road import FlatRoad, parse_road_spec
@@ -62,6 +64,7 @@ TRAINING_KEYS = (
     "cavity_tolerance",
     "sampling_tolerance",
     "method",
+    "form",
 )
 
 
@@ -84,14 +87,16 @@ class TrainingSpec:
     cavity_tolerance: float = 1e-4
     sampling_tolerance: float = 1e-2
     method: Literal["nnls", "lp"] = "nnls"
+    form: SamplingForm = "remainder"
 
     def settings(self) -> ReductionSettings:
-        """The tolerances as :class:`ReductionSettings`."""
+        """The tolerances and the sampling form as :class:`ReductionSettings`."""
         return ReductionSettings(
             basis_tolerance=self.basis_tolerance,
             cavity_tolerance=self.cavity_tolerance,
             sampling_tolerance=self.sampling_tolerance,
             method=self.method,
+            form=self.form,
         )
 
     def plan(
@@ -149,7 +154,7 @@ def parse_training(table: Mapping[str, Any], source: str) -> TrainingSpec:
             continue
         value = table[field.name]
         where = f"{source}: reduction.{field.name} = {value!r}"
-        if field.name == "road" or field.name == "method":
+        if field.name in ("road", "method", "form"):
             if not isinstance(value, str):
                 raise ValueError(f"{where} must be a string")
             if field.name == "road":
