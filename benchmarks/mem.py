@@ -24,7 +24,8 @@ how the speed-up grows with the model's size):
    hub-fixed modal frequencies (unloaded, below 300 Hz), reduced against full;
 5. **break-even**: the number of runs after which offline + reduced runs cost less than full
    runs, ``offline / (t_full - t_reduced)``;
-6. **ceiling**: the reduced residual evaluations of each reduced run are counted, and the
+6. **ceiling**: the reduced residual evaluations of each reduced run are counted (with the
+   shipped run's time per evaluation, and what 100x would allow per evaluation), and the
    compiled kernel of the sampled elements is timed alone (one Python call per evaluation and
    no other work), with the two basis products every evaluation needs (``V_s q`` at the used
    dofs and ``V_s^T f``), and with those products in single precision. The fewer evaluations
@@ -305,6 +306,11 @@ def main() -> None:
           f"us ({ceilings['products']:.0f}x), those in single precision "
           f"{1e6 * with_single:.0f} us ({ceilings['single']:.0f}x): the speed-up of a step with "
           f"this kernel that spent nothing on contact, solve or time stepping")  # fmt: skip
+    shipped_evaluation = runs["reduced"] / run_evaluations["reduced"]
+    print(f"a shipped evaluation: {1e3 * shipped_evaluation:.2f} ms, of which the kernel and its "
+          f"products {1e3 * with_products:.2f} ms ({100 * with_products / shipped_evaluation:.0f} "
+          f"%); 100x allows {1e3 * runs['full'] / (100 * run_evaluations['reduced']):.2f} ms at "
+          f"this count")  # fmt: skip
     same = series["reduced, NumPy kernels"]
     agreement = {c: correlation(same["t"], same[c], series["reduced"]["t"], series["reduced"][c])
                  for c in ("Fz", "Fx")}  # fmt: skip
@@ -361,7 +367,7 @@ def main() -> None:
                     "ceiling_evaluations": fewest, "kernel_backend": backend,
                     "kernel_time": kernel, "kernel_time_with_products": with_products,
                     "kernel_time_with_single_precision_products": with_single,
-                    "speedup_ceiling": ceilings,
+                    "speedup_ceiling": ceilings, "shipped_evaluation_time": shipped_evaluation,
                     "band_error_dB": band_error,
                     "correlation": corr, "static_deflection_error": deflection_error,
                     "static_stiffness_error": stiffness_error, "modal_error": modal_error,
