@@ -408,6 +408,37 @@ def ecsw_lp(G: ArrayLike, b: ArrayLike, tolerance: float) -> SamplingResult:
     )
 
 
+def _training_states(states: Sequence[ArrayLike] | ArrayLike, n_dofs: int) -> FloatArray:
+    """The training states as an (n_states, n_dofs) array; ``ValueError`` on a wrong shape."""
+    U = np.asarray(states, dtype=np.float64)
+    if U.ndim == 1:
+        U = U[None, :]
+    if U.ndim != 2 or U.shape[0] < 1 or U.shape[1] != n_dofs:
+        raise ValueError(f"states has shape {U.shape}, expected (n_states >= 1, {n_dofs})")
+    return U
+
+
+def _group_names(assembler: Assembler, groups: Sequence[str] | None) -> list[str]:
+    """The groups to sample (default all); ``ValueError`` for unknown or repeated names."""
+    names = list(assembler.groups) if groups is None else list(groups)
+    unknown = [name for name in names if name not in assembler.groups]
+    if unknown:
+        raise ValueError(f"groups {unknown} not in the assembler's {sorted(assembler.groups)}")
+    if len(set(names)) != len(names) or not names:
+        raise ValueError(f"groups = {names} must name each group once, at least one")
+    return names
+
+
+def _reference_state(reference: ArrayLike | None, n_dofs: int) -> FloatArray | None:
+    """``u_ref`` as an (n_dofs,) array, or None; ``ValueError`` on a wrong shape."""
+    if reference is None:
+        return None
+    base = np.asarray(reference, dtype=np.float64)
+    if base.shape != (n_dofs,):
+        raise ValueError(f"reference has shape {base.shape}, expected ({n_dofs},)")
+    return base
+
+
 def training_matrix(
     assembler: Assembler,
     basis: ArrayLike,
@@ -480,25 +511,12 @@ def training_matrix(
     n_dofs = assembler.n_dofs
     if V.ndim != 2 or V.shape[0] != n_dofs or V.shape[1] < 1:
         raise ValueError(f"basis has shape {V.shape}, expected ({n_dofs}, k >= 1)")
-    U = np.asarray(states, dtype=np.float64)
-    if U.ndim == 1:
-        U = U[None, :]
-    if U.ndim != 2 or U.shape[0] < 1 or U.shape[1] != n_dofs:
-        raise ValueError(f"states has shape {U.shape}, expected (n_states >= 1, {n_dofs})")
-    names = list(assembler.groups) if groups is None else list(groups)
-    unknown = [name for name in names if name not in assembler.groups]
-    if unknown:
-        raise ValueError(f"groups {unknown} not in the assembler's {sorted(assembler.groups)}")
-    if len(set(names)) != len(names) or not names:
-        raise ValueError(f"groups = {names} must name each group once, at least one")
+    U = _training_states(states, n_dofs)
+    names = _group_names(assembler, groups)
 
     if linearised and reference is None:
         raise ValueError("linearised=True needs the reference state the increments start from")
-    base: FloatArray | None = None
-    if reference is not None:
-        base = np.asarray(reference, dtype=np.float64)
-        if base.shape != (n_dofs,):
-            raise ValueError(f"reference has shape {base.shape}, expected ({n_dofs},)")
+    base = _reference_state(reference, n_dofs)
 
     k, n_states = V.shape[1], U.shape[0]
     blocks = []
@@ -596,11 +614,7 @@ def tangent_training_matrix(
         group is unknown or repeated, or a direction has no stiffness (``D^T K d = 0``).
     """
     n_dofs = assembler.n_dofs
-    U = np.asarray(states, dtype=np.float64)
-    if U.ndim == 1:
-        U = U[None, :]
-    if U.ndim != 2 or U.shape[0] < 1 or U.shape[1] != n_dofs:
-        raise ValueError(f"states has shape {U.shape}, expected (n_states >= 1, {n_dofs})")
+    U = _training_states(states, n_dofs)
     if len(directions) != U.shape[0]:
         raise ValueError(
             f"directions has {len(directions)} entries, expected one per state ({U.shape[0]})"
@@ -609,30 +623,29 @@ def tangent_training_matrix(
     for j, d in enumerate(D):
         if d.ndim != 2 or d.shape[0] != n_dofs or d.shape[1] < 1:
             raise ValueError(f"directions[{j}] has shape {d.shape}, expected ({n_dofs}, m >= 1)")
-    names = list(assembler.groups) if groups is None else list(groups)
-    unknown = [name for name in names if name not in assembler.groups]
-    if unknown:
-        raise ValueError(f"groups {unknown} not in the assembler's {sorted(assembler.groups)}")
-    if len(set(names)) != len(names) or not names:
-        raise ValueError(f"groups = {names} must name each group once, at least one")
-    base = None if reference is None else np.asarray(reference, dtype=np.float64)
-    if base is not None and base.shape != (n_dofs,):
-        raise ValueError(f"reference has shape {base.shape}, expected ({n_dofs},)")
+    names = _group_names(assembler, groups)
+    base = _reference_state(reference, n_dofs)
 
+    dofs_of = {name: assembler.mesh.element_dofs(assembler.groups[name].block) for name in names}
+    at_base: dict[str, FloatArray] = {}  # K_e(u_ref) per group, the same for every state
+    if base is not None:
+        for name in names:
+            tangent = assembler.element_arrays(name, base).tangent
+            assert tangent is not None
+            at_base[name] = tangent
     per_state: list[FloatArray] = []  # (m_j, m_j, n_elements) per state: [i, :, e] = D^T K_e d_i
     for u, d in zip(U, D, strict=True):
         columns, whole = [], np.zeros((d.shape[1], d.shape[1]))
         for name in names:
-            dofs = assembler.mesh.element_dofs(assembler.groups[name].block)
-            along = d[dofs]  # (ne, n_dof_e, m)
+            along = d[dofs_of[name]]  # (ne, n_dof_e, m)
             tangent = assembler.element_arrays(name, u).tangent
             assert tangent is not None
             stiffness = np.einsum("eki,ekl,elj->jie", along, tangent, along, optimize=True)
             whole += stiffness.sum(axis=2)
-            if base is not None:
-                at_base = assembler.element_arrays(name, base).tangent
-                assert at_base is not None
-                stiffness -= np.einsum("eki,ekl,elj->jie", along, at_base, along, optimize=True)
+            if name in at_base:
+                stiffness -= np.einsum(
+                    "eki,ekl,elj->jie", along, at_base[name], along, optimize=True
+                )
             columns.append(stiffness)
         sizes = np.linalg.norm(whole, axis=1)  # ||D^T K d_i|| for every direction i
         scale = np.abs(whole).max()
