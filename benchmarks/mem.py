@@ -62,6 +62,7 @@ from tiremodels.data import tire_file
 from tiremodels.fetire import FETire
 from tiremodels.fetire.mesh import MESH_DENSITIES, MeshDensity
 from tiremodels.mor import ReducedFETire, ReductionSettings, SnapshotPlan, train_reduction
+from tiremodels.mor.compiled_step import warm_up
 from tiremodels.mor.reduced import ProjectedForces, Reduction
 from tiremodels.rigs import Modal, ModalResult, RoadRun, RoadRunResult, StaticLoad, StaticLoadResult
 from tiremodels.road import parse_road_spec
@@ -265,6 +266,8 @@ def main() -> None:
             # residual call, once per process: set-up, not part of the run (about 0.5 s on the
             # fine mesh)
             model.system.forces(model.system.inflated(), tangent=False)
+            if model.system.compiled_step:
+                warm_up()  # Numba loads its compiled step from its disk cache (or compiles it)
         setups[name] = time.perf_counter() - clock
         if isinstance(model, ReducedFETire):
             counted[name] = _CountedForces(model.system.forces)
@@ -279,7 +282,12 @@ def main() -> None:
         evaluations = ""
         if name in counted:
             run_evaluations[name] = counted[name].evaluations
-            evaluations = f", {run_evaluations[name]} residual evaluations"
+            solver = cast(ReducedFETire, model).system.step_solver
+            if solver is not None:  # the compiled steps' evaluations, outside ProjectedForces
+                run_evaluations[name] += solver.evaluations
+                evaluations = (f", {solver.steps} steps compiled, {solver.fallbacks} in "
+                               "Python")  # fmt: skip
+            evaluations += f", {run_evaluations[name]} residual evaluations"
         print(f"{name}: set-up {setups[name]:.2f} s, run {runs[name]:.2f} s, "
               f"{iterations[name]:.2f} Newton iterations per step{evaluations}")  # fmt: skip
     speedup = runs["full"] / runs["reduced"]

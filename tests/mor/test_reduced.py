@@ -186,13 +186,15 @@ def test_the_rim_force_equals_the_full_rim_rows(reduced: ReducedFETire) -> None:
 
 
 def test_the_solver_choices_travel_with_the_model(reduced: ReducedFETire) -> None:
-    plain = ReducedFETire(reduced.full, reduced.reduction, kernels="numpy", reuse_tangent=False)
+    plain = ReducedFETire(
+        reduced.full, reduced.reduction, kernels="numpy", reuse_tangent=False, compiled_step=False
+    )
     for copy in (
         pickle.loads(pickle.dumps(plain)),
         plain.with_parameters(inflation_pressure=2.2e5),
         plain.with_options(spectral_radius=0.7),
     ):
-        assert (copy.kernels, copy.reuse_tangent) == ("numpy", False)
+        assert (copy.kernels, copy.reuse_tangent, copy.compiled_step) == ("numpy", False, False)
     with pytest.raises(ValueError, match="kernels"):
         ReducedFETire(reduced.full, reduced.reduction, kernels="fortran")  # type: ignore[arg-type]
 

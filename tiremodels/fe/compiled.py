@@ -271,6 +271,7 @@ def _element_function(group: ElementGroup) -> ca.Function:
 _BUILD_DIRECTORY: Path | None = None
 _COMPILED: dict[str, ca.Function] = {}
 _FAILED: set[str] = set()  # structures whose compilation failed in this process: not retried
+_LIBRARIES: dict[str, Path] = {}  # the shared library of every compiled structure
 
 
 def _remove(directory: Path, owner: int) -> None:
@@ -330,7 +331,38 @@ def _compile(function: ca.Function) -> ca.Function | None:
         _FAILED.add(name)
         return None
     _COMPILED[name] = compiled
+    _LIBRARIES[name] = library
     return compiled
+
+
+@dataclass(frozen=True, eq=False)
+class CEntry:
+    """Where a compiled selection's C function is, and the sizes a caller must allocate.
+
+    Attributes
+    ----------
+    library : Path
+        The shared library.
+    symbol : str
+        The function's name in it.
+    n_arg, n_res, n_iw, n_w : int
+        Lengths of the ``arg`` and ``res`` pointer arrays and of the integer and real work
+        arrays.
+    parameters : ndarray
+        The second input, the element parameters (kept alive with the entry).
+    n_rows, n_checks : int
+        Lengths of the first input and output, and of the second output.
+    """
+
+    library: Path
+    symbol: str
+    n_arg: int
+    n_res: int
+    n_iw: int
+    n_w: int
+    parameters: FloatArray
+    n_rows: int
+    n_checks: int
 
 
 @dataclass(frozen=True)
@@ -415,6 +447,7 @@ class CompiledResiduals:
         compiled = _compile(function) if compile else None
         self.backend = "C" if compiled is not None else "CasADi virtual machine"
         self._function = compiled if compiled is not None else function
+        self._library = _LIBRARIES.get(name) if compiled is not None else None
         # zero-copy evaluation: CasADi reads and writes these arrays in place (a call with
         # NumPy arguments would convert the parameters, thousands of values, every time)
         self._u = np.zeros(row)
@@ -426,6 +459,29 @@ class CompiledResiduals:
             self._buffer.set_arg(index, memoryview(cast(Any, array)))
         for index, array in enumerate((self._residual, self._checks)):
             self._buffer.set_res(index, memoryview(cast(Any, array)))
+
+    def c_entry(self) -> CEntry | None:
+        """The compiled C function of the selection, for a caller outside Python.
+
+        Its calling convention is CasADi's generated one, ``int f(const double** arg,
+        double** res, long long* iw, double* w, int mem)``, with ``arg = (u_rows, parameters)``
+        and ``res = (residuals, checks)`` (the layout of :meth:`__call__`). None on CasADi's
+        virtual machine.
+        """
+        if self._library is None:
+            return None
+        function = self._function
+        return CEntry(
+            self._library,
+            function.name(),
+            int(function.sz_arg()),
+            int(function.sz_res()),
+            int(function.sz_iw()),
+            int(function.sz_w()),
+            self._parameters,
+            self.n_rows,
+            self._checks.size,
+        )
 
     @property
     def n_rows(self) -> int:

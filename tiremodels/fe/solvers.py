@@ -30,6 +30,7 @@ from tiremodels.fe.lowrank import KeptFactors, LowRankTangent, UpdatedMatrix, lo
 
 __all__ = [
     "ORDERINGS",
+    "AlphaStep",
     "ConvergenceError",
     "GeneralizedAlpha",
     "LoadSystem",
@@ -39,6 +40,7 @@ __all__ = [
     "Ordering",
     "ResidualTangent",
     "StateForce",
+    "StepSolver",
     "TangentReuse",
     "TimeHistory",
     "eigenmodes",
@@ -825,6 +827,21 @@ class GeneralizedAlpha:
         return alpha_m, alpha_f, beta, gamma
 
 
+class StepSolver(Protocol):
+    """A faster solver of one time step's Newton system, tried before :func:`newton`.
+
+    ``step_solver(step, start)`` returns the new acceleration and its Newton iterations, or
+    None when it does not apply to this step or fails; :func:`integrate` then solves the step
+    as without it (its starts, retries and halvings). It must solve the same equations as
+    ``step`` to the integrator's tolerance.
+    """
+
+    def __call__(
+        self, step: AlphaStep, start: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], int] | None:
+        """The solution ``a_{n+1}`` and the iterations, or None."""
+
+
 class TangentReuse(Protocol):
     """How :func:`integrate` steers an ``internal`` that keeps its tangent between evaluations."""
 
@@ -932,8 +949,12 @@ class _SameSum:
 
 
 @dataclass(frozen=True)
-class _AlphaStep:
-    """One generalized-alpha step as a Newton system in the new acceleration ``a_{n+1}``."""
+class AlphaStep:
+    """One generalized-alpha step as a Newton system in the new acceleration ``a_{n+1}``.
+
+    ``u_pred, v_pred`` are the Newmark predictors, ``u_old, v_old, a_old`` the state at the
+    step's start, ``time_f`` the alpha-weighted time [s] the balance is evaluated at.
+    """
 
     balance: _Balance
     scheme: GeneralizedAlpha
@@ -988,6 +1009,7 @@ def _alpha_interval(
     cutbacks: int,
     tangent_reuse: TangentReuse | None = None,
     secant: NDArray[np.float64] | None = None,
+    step_solver: StepSolver | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]:
     """Advance ``(u, v, a)`` over one interval by one step, or by halves when it fails.
 
@@ -995,7 +1017,8 @@ def _alpha_interval(
     the first step): Newton starts from ``u_n + h secant``, and from ``u_n + h v_n`` when that
     fails (docs/theory/fe_solvers.md, section 5). A step that fails from both is retried at
     full length when ``tangent_reuse.refresh()`` says the retry will compute exact tangents
-    (it was keeping one), from constant velocity, then halved.
+    (it was keeping one), from constant velocity, then halved. A ``step_solver`` is tried
+    first, from the first start; when it returns None the step goes on as without it.
     """
     _, alpha_f, beta, gamma = scheme.parameters()
     start, end = interval
@@ -1003,7 +1026,7 @@ def _alpha_interval(
     h = end - start
     u_pred = u + h * v + h * h * (0.5 - beta) * a
     v_pred = v + h * (1.0 - gamma) * a
-    step_system = _AlphaStep(
+    step_system = AlphaStep(
         balance, scheme, h, start + (1.0 - alpha_f) * h, u_pred, v_pred, u_old=u, v_old=v,
         a_old=a,
     )  # fmt: skip
@@ -1050,6 +1073,11 @@ def _alpha_interval(
                 )  # fmt: skip
                 starts.pop(0)
 
+    if step_solver is not None:
+        solved = step_solver(step_system, starts[0])
+        if solved is not None:
+            a_new, count = solved
+            return u_pred + beta * h * h * a_new, v_pred + gamma * h * a_new, a_new, count
     try:
         result = solve()
     except ConvergenceError:
@@ -1069,12 +1097,13 @@ def _alpha_interval(
             first = _alpha_interval(
                 balance, scheme, (start, middle), state, tolerance=tolerance,
                 max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
-                tangent_reuse=tangent_reuse, secant=secant,
+                tangent_reuse=tangent_reuse, secant=secant, step_solver=step_solver,
             )  # fmt: skip
             second = _alpha_interval(
                 balance, scheme, (middle, end), first[:3], tolerance=tolerance,
                 max_iterations=max_iterations, fixed=fixed, cutbacks=cutbacks - 1,
                 tangent_reuse=tangent_reuse, secant=(first[0] - u) / (middle - start),
+                step_solver=step_solver,
             )  # fmt: skip
             return second[0], second[1], second[2], first[3] + second[3]
         result = retried
@@ -1105,6 +1134,7 @@ def integrate(
     | None = None,
     store: bool = True,
     tangent_reuse: TangentReuse | None = None,
+    step_solver: StepSolver | None = None,
 ) -> TimeHistory:
     """Integrate ``M a + (C + G) v + f_int(u) = f_ext(t)`` by the generalized-alpha method.
 
@@ -1166,6 +1196,9 @@ def integrate(
         asked to compute exact tangents until the step is accepted (``refresh``), and the step
         is retried at full length before any halving. Its Newton iterations are
         Anderson-accelerated (:data:`KEPT_TANGENT_ANDERSON`).
+    step_solver : StepSolver, optional
+        Tried first on every step (e.g. a compiled Newton loop of a reduced model); a step it
+        returns None for is solved as without it.
 
     Returns
     -------
@@ -1222,6 +1255,7 @@ def integrate(
                 balance, scheme, (float(t[index - 1]), float(t[index])), (u, v, a),
                 tolerance=tolerance, max_iterations=max_iterations, fixed=fixed,
                 cutbacks=max_cutbacks, tangent_reuse=tangent_reuse, secant=secant,
+                step_solver=step_solver,
             )  # fmt: skip
             secant = (u - u_old) / (t[index] - t[index - 1])
             if tangent_reuse is not None:

@@ -38,6 +38,7 @@ from tiremodels.fe.mesh import Mesh
 from tiremodels.fe.solvers import (
     ConvergenceError,
     GeneralizedAlpha,
+    StepSolver,
     TangentReuse,
     integrate,
     load_stepping,
@@ -332,6 +333,7 @@ class RunSchedule(NamedTuple):
         options: FETireOptions,
         fixed: IntArray | None = None,
         tangent_reuse: TangentReuse | None = None,
+        step_solver: StepSolver | None = None,
     ) -> tuple[FloatArray, IntArray]:
         """Integrate a road run from rest at ``start`` and sample it at the output times.
 
@@ -366,6 +368,7 @@ class RunSchedule(NamedTuple):
             callback=record,
             store=False,
             tangent_reuse=tangent_reuse,
+            step_solver=step_solver,
         )
         return values, np.asarray(history.iterations[self.samples], dtype=np.int64)
 

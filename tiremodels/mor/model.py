@@ -81,8 +81,15 @@ class ReducedFETire(FETire):
         the costly part) between Newton iterations and steps (modified Newton), and retry a
         step that fails with exact tangents before it is halved; the contact, damping and ALE
         terms are exact in every iteration. The converged states are those of full Newton to
-        its tolerance. Both are choices of this object, kept by pickling, ``with_parameters``
-        and ``with_options`` but not stored by :meth:`save` (a loaded model has the defaults).
+        its tolerance.
+    compiled_step : bool, optional
+        With the compiled kernels and the kept tangent: solve each road-run step's Newton
+        iterations in one compiled loop when Numba is installed (the ``fast`` extra;
+        :mod:`tiremodels.mor.compiled_step`), the same iterations as the Python path to
+        round-off. Without Numba, or with ``TIREMODELS_NUMBA=0``, the Python path is used.
+
+    The three are choices of this object, kept by pickling, ``with_parameters`` and
+    ``with_options`` but not stored by :meth:`save` (a loaded model has the defaults).
 
     Examples
     --------
@@ -107,6 +114,7 @@ class ReducedFETire(FETire):
         *,
         kernels: Literal["compiled", "numpy"] = "compiled",
         reuse_tangent: bool = True,
+        compiled_step: bool = True,
     ) -> None:
         require_choice("kernels", kernels, ("compiled", "numpy"))
         if isinstance(full, ReducedFETire):
@@ -123,6 +131,7 @@ class ReducedFETire(FETire):
         self.reduction = reduction
         self.kernels = kernels
         self.reuse_tangent = bool(reuse_tangent)
+        self.compiled_step = bool(compiled_step)
         self.properties = full.properties
         self.options = full.options
         self._values = full._values
@@ -131,14 +140,16 @@ class ReducedFETire(FETire):
 
     def __reduce__(self) -> tuple[object, tuple[object, ...]]:
         return (
-            functools.partial(
-                ReducedFETire, kernels=self.kernels, reuse_tangent=self.reuse_tangent
-            ),
+            functools.partial(ReducedFETire, **self._same_solver()),
             (self.full, self.reduction),
         )
 
     def _same_solver(self) -> dict[str, Any]:
-        return {"kernels": self.kernels, "reuse_tangent": self.reuse_tangent}
+        return {
+            "kernels": self.kernels,
+            "reuse_tangent": self.reuse_tangent,
+            "compiled_step": self.compiled_step,
+        }
 
     # ------------------------------------------------------------------ construction
 
@@ -252,6 +263,7 @@ class ReducedFETire(FETire):
                 self.reduction,
                 compiled=self.kernels == "compiled",
                 reuse_tangent=self.reuse_tangent,
+                compiled_step=self.compiled_step,
             )
         return self._reduced
 

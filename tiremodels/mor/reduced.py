@@ -43,7 +43,7 @@ from tiremodels.fe.assembly import Assembler
 from tiremodels.fe.compiled import CompiledResiduals, compilable
 from tiremodels.fe.contact import ContactState, RoadContact
 from tiremodels.fe.lowrank import LowRankTangent
-from tiremodels.fe.solvers import load_stepping
+from tiremodels.fe.solvers import GeneralizedAlpha, load_stepping
 from tiremodels.fetire.system import (
     RAYLEIGH_FREQUENCIES,
     LoadedState,
@@ -53,6 +53,7 @@ from tiremodels.fetire.system import (
     _ScaledRoad,
     run_averaging,
 )
+from tiremodels.mor.compiled_step import CompiledStepSolver, build_step_solver
 from tiremodels.road import Road
 
 __all__ = ["ReducedState", "ReducedSystem", "Reduction"]
@@ -578,6 +579,14 @@ class _RimForce:
         return internal
 
 
+class _RimRows(NamedTuple):
+    """What the axle reaction reads of the rim dofs, kept (not indexed out on every sample)."""
+
+    mass: FloatArray  # (n_fixed, k): (M V)[fixed]
+    basis: FloatArray  # (n_fixed, k): V[fixed]
+    position: FloatArray  # (n_rim, 2): rim nodes at q = 0 [m]
+
+
 class _ReducedAle:
     """Projected ALE terms, exact in the spin: ``G ~ Omega``, ``K_Omega, f_cf ~ Omega^2``."""
 
@@ -625,6 +634,11 @@ class ReducedSystem(SteadyStates):
     reuse_tangent : bool, optional
         Road runs keep the hyper-reduced structural tangent between Newton iterations and
         steps, and retry a failed step with exact tangents (:class:`_ReusedTangent`).
+    compiled_step : bool, optional
+        With ``reuse_tangent``, ``compiled`` and the vertical gap: solve a road run's steps in
+        one compiled Newton loop each when Numba is installed
+        (:mod:`tiremodels.mor.compiled_step`); steps it cannot take, and runs without Numba,
+        go through the Python path.
     """
 
     def __init__(
@@ -634,6 +648,7 @@ class ReducedSystem(SteadyStates):
         *,
         compiled: bool = True,
         reuse_tangent: bool = True,
+        compiled_step: bool = True,
     ) -> None:
         if reduction.structure_basis.shape[0] != full.n_structure:
             raise ValueError(
@@ -669,12 +684,16 @@ class ReducedSystem(SteadyStates):
             form=reduction.form,
         )
         self.reuse_tangent = reuse_tangent
+        self.compiled_step = compiled_step
+        #: The last road run's compiled step solver (None: the Python path throughout).
+        self.step_solver: CompiledStepSolver | None = None
         self.ale = _ReducedAle(full, V, self.offset)
         self._build_contact_window()
         self._free: dict[tuple[float, float], LoadedState] = {}
         self._inflated: FloatArray | None = None
         self._damping: tuple[FloatArray, FloatArray] | None = None
         self._rim: _RimForce | None = None
+        self._rim_rows_kept: _RimRows | None = None
 
     # ------------------------------------------------------------------ coordinates
 
@@ -1074,8 +1093,6 @@ class ReducedSystem(SteadyStates):
         ``linear = (u_lin, r_rows, K_rows)``: for the linearised structure the internal force on
         the rim rows is ``r_rows + K_rows (u - u_lin)`` (the touching elements at ``u_lin``).
         """
-        full = self.full
-        fixed = full.fixed
         if linear is None:
             if self._rim is None:
                 self._rim = _RimForce(self, compiled=self.forces.compiled)
@@ -1085,9 +1102,10 @@ class ReducedSystem(SteadyStates):
             internal = r_rows + K_rows @ (self.displacement(q) - u_lin)
         _, fixed_damping = self.damping()
         ale = self.ale
+        rim = self._rim_rows()
         rows = (
             internal
-            + self._mass_basis[fixed] @ acceleration
+            + rim.mass @ acceleration
             + fixed_damping @ rate
             + omega * (ale.fixed_gyroscopic @ rate)
             - omega**2 * (ale.fixed_softening @ q + ale.fixed_load)
@@ -1098,12 +1116,22 @@ class ReducedSystem(SteadyStates):
             if cavity.rim_force is not None:
                 air = cavity.rim_force @ pressure
         reaction = rows.reshape(-1, 2)
-        rim_nodes = full.fixed_nodes
-        position = self.X[rim_nodes] + (self.offset[fixed] + self.V[fixed] @ q).reshape(-1, 2)
+        position = rim.position + (rim.basis @ q).reshape(-1, 2)
         fx = -float(reaction[:, 0].sum()) + float(air[0])
         fz = -float(reaction[:, 1].sum()) + float(air[1])
         my = -float(np.sum(position[:, 1] * reaction[:, 0] - position[:, 0] * reaction[:, 1]))
         return fx, fz, my
+
+    def _rim_rows(self) -> _RimRows:
+        """The mass and basis rows of the rim dofs and their reference positions (kept)."""
+        if self._rim_rows_kept is None:
+            fixed = self.full.fixed
+            self._rim_rows_kept = _RimRows(
+                np.ascontiguousarray(self._mass_basis[fixed]),
+                np.ascontiguousarray(self.V[fixed]),
+                self.X[self.full.fixed_nodes] + self.offset[fixed].reshape(-1, 2),
+            )
+        return self._rim_rows_kept
 
     # ------------------------------------------------------------------ road run
 
@@ -1249,6 +1277,13 @@ class ReducedSystem(SteadyStates):
                 normal = self.contact_forces(contact, q, zero, 0.0, time)[0].normal_forces
             return fx, fz, my, float(normal.sum())
 
+        step_solver = None
+        if vertical and reused is not None and self.compiled_step:
+            step_solver = self._step_solver(
+                contact, node_stiffness, omega, mass, viscous, softening, ale_load, S,
+                acoustic, h, float(schedule.times[-1]), reused,
+            )  # fmt: skip
+        self.step_solver = step_solver
         values, iterations = schedule.integrate(
             mass,
             viscous,
@@ -1258,10 +1293,72 @@ class ReducedSystem(SteadyStates):
             sample,
             self.options,
             tangent_reuse=reused,
+            step_solver=step_solver,
         )
         if reused is not None:
             logger.debug("reduced road run: %d structural tangents", reused.evaluations)
+        if step_solver is not None:
+            logger.debug(
+                "reduced road run: %d steps compiled, %d in Python",
+                step_solver.steps, step_solver.fallbacks,
+            )  # fmt: skip
         return schedule.output(start, speed, values, iterations, free)
+
+    def _step_solver(
+        self,
+        contact: RoadContact,
+        stiffness: FloatArray,
+        omega: float,
+        mass: FloatArray,
+        viscous: FloatArray,
+        softening: FloatArray,
+        ale_load: FloatArray,
+        coupling: FloatArray,
+        acoustic: FloatArray,
+        h: float,
+        duration: float,
+        kept: _ReusedTangent,
+    ) -> CompiledStepSolver | None:
+        """The compiled Newton loop of a road run's steps, or None where it does not apply."""
+        forces = self.forces
+        if not forces.compiled:
+            return None
+        if forces._fast is None:
+            forces._fast = _CompiledPart.build(forces)
+        fast = forces._fast
+        entry = fast.kernels.c_entry()
+        if entry is None or fast.others:
+            return None
+        k = self.n_structure
+        size = mass.shape[0]
+        k_a = size - k
+        linear = np.zeros((size, size))
+        linear[:k, :k] = forces.linear - softening
+        constant = np.zeros(size)
+        constant[:k] = forces.correction - ale_load
+        if k_a:
+            linear[:k, k:] = -coupling.T
+            linear[k:, k:] = acoustic
+        alpha_m, alpha_f, beta, gamma = GeneralizedAlpha(self.options.spectral_radius).parameters()
+        c_u, c_v = (1.0 - alpha_f) * beta * h * h, (1.0 - alpha_f) * gamma * h
+        fixed_part = (1.0 - alpha_m) * mass + c_v * viscous
+        structural = linear - np.pad(forces.linear, ((0, k_a), (0, k_a)))  # all but K_s
+
+        def base(tangent: FloatArray) -> FloatArray:
+            matrix = fixed_part + c_u * structural
+            matrix[:k, :k] += c_u * tangent
+            return matrix
+
+        rows = np.concatenate([self._window_V, self._window_convective])
+        return build_step_solver(
+            entry=entry, basis_used=fast.basis, reference_used=fast.reference,
+            unique_of_row=fast.unique_of_row, weights=fast.weights, mass=mass,
+            viscous=viscous, linear=linear, constant=constant, contact=contact,
+            stiffness=stiffness, position=self._window_position, rows=rows,
+            window_z=self._window_z, convective_offset=self._convective_offset, omega=omega,
+            scheme=(alpha_m, alpha_f, beta, gamma), h=h, duration=duration,
+            tolerance=self.options.tolerance, kept=kept, base=base,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ modes
 

@@ -1,0 +1,99 @@
+"""The compiled time step of the reduced road run (:mod:`tiremodels.mor.compiled_step`).
+
+It must take the same Newton iterations as the Python path and give its forces to round-off
+(the road table and the explicit inverse only change the rounding), hand every step it cannot
+take back to the Python path, and be absent, not wrong, without Numba.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tiremodels.mor import ReducedFETire
+from tiremodels.mor import compiled_step as step
+from tiremodels.rigs import RoadRun
+from tiremodels.road import AveragedRoad, TextureRoad, parse_road_spec
+
+numba = pytest.importorskip("numba", reason="the compiled step needs Numba (the fast extra)")
+
+
+@pytest.fixture(scope="module")
+def reduced() -> ReducedFETire:
+    return ReducedFETire.example()
+
+
+def _run(spec: str = "texture:length=10,seed=3") -> RoadRun:
+    """0.3 m at 10 m/s and 3000 N, on a texture road by default."""
+    return RoadRun(
+        road=parse_road_spec(spec), speed=10.0, load=3000.0, distance=0.3, sample_rate=1000.0
+    )
+
+
+def test_the_compiled_step_takes_the_python_paths_iterations(reduced: ReducedFETire) -> None:
+    python = ReducedFETire(reduced.full, reduced.reduction, compiled_step=False)
+    rig = _run()
+    slow = python.run(rig)
+    fast = reduced.run(rig)
+    solver = reduced.system.step_solver
+    assert solver is not None and solver.fallbacks == 0 and solver.steps > 0
+    assert python.system.step_solver is None
+    # the same Newton iterations (measured: 260 and 260)
+    assert abs(int(fast.info["newton_iterations"]) - int(slow.info["newton_iterations"])) <= 2
+    for column in ("Fz", "Fx", "My"):
+        a, b = slow.timeseries[column].to_numpy(), fast.timeseries[column].to_numpy()
+        # measured: 6e-4 N in Fz of 3250 N and 2e-3 N in Fx; Newton's tolerance is 1e-7 of
+        # each step's first residual
+        assert np.abs(a - b).max() <= 1e-5 * float(np.abs(a).max()) + 1e-3, column
+
+
+def test_without_numba_the_python_path_runs(
+    reduced: ReducedFETire, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(step.NUMBA_VARIABLE, "0")
+    assert not step.numba_available()
+    assert not step.warm_up()
+    model = ReducedFETire(reduced.full, reduced.reduction)
+    result = model.run(_run())
+    assert model.system.step_solver is None
+    assert int(result.info["newton_iterations"]) > 0
+
+
+def test_steps_it_cannot_take_go_back_to_python(reduced: ReducedFETire) -> None:
+    model = ReducedFETire(reduced.full, reduced.reduction)
+    model.run(_run())
+    solver = model.system.step_solver
+    assert solver is not None
+
+    class Halved:  # a halved step: another step matrix
+        h = 0.5 * solver._scalars.h
+
+    assert solver(Halved(), np.zeros(3)) is None  # type: ignore[arg-type]
+    solver._kept.exact = True  # after a failed step the Python path computes exact tangents
+    try:
+        assert solver(Halved(), np.zeros(3)) is None  # type: ignore[arg-type]
+    finally:
+        solver._kept.exact = False
+
+
+def test_the_road_table_follows_the_averaged_road() -> None:
+    road = AveragedRoad(TextureRoad(length=4.0, seed=3), 0.02)
+    table = step.RoadTable.build(road, 0.5, 1.5)
+    assert table.error <= step.ROAD_TOLERANCE
+    s = np.random.default_rng(0).uniform(0.5, 1.5, 200)
+    np.testing.assert_allclose(table.height(s), road.height(s), atol=step.ROAD_TOLERANCE)
+    assert np.isnan(table.height(np.array([0.4, 1.6]))).all()  # off the table: NaN, not a value
+    with pytest.raises(ValueError, match="lower < upper"):
+        step.RoadTable.build(road, 1.0, 1.0)
+    with pytest.raises(ValueError, match="spacing"):
+        step.RoadTable.build(road, 0.0, 1.0, spacing=0.0)
+
+
+def test_a_road_the_table_cannot_follow_is_left_to_python(reduced: ReducedFETire) -> None:
+    # the contract's cleat, averaged by quadrature: slope jumps a cubic cannot follow
+    model = ReducedFETire(reduced.full, reduced.reduction)
+    result = model.run(_run("trapezoid:height=0.01,top_length=0.05,ramp_length=0.01,start=0.3"))
+    assert model.system.step_solver is None
+    assert int(result.info["newton_iterations"]) > 0
+    road = AveragedRoad(parse_road_spec("step:height=0.01,position=0.3"), 0.002)
+    assert step.RoadTable.build(road, 0.0, 1.0).error > step.ROAD_TOLERANCE

@@ -1,0 +1,380 @@
+"""The Numba functions of :mod:`tiremodels.mor.compiled_step` (imported only with Numba).
+
+Module-level, so that Numba caches them on disk: the compile (about half a minute) happens
+once per installation, not once per process.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+from tiremodels.mor.compiled_step import _road_height
+
+road_height = njit(cache=True)(_road_height)
+
+
+@intrinsic
+def call_c(typingctx: Any, address: Any, arg: Any, res: Any, iw: Any, w: Any) -> Any:
+    """``f(arg, res, iw, w, 0)`` of CasADi's generated C at ``address``."""
+    signature = types.int32(types.intp, types.intp, types.intp, types.intp, types.intp)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        pointer = ir.IntType(8).as_pointer()
+        function_type = ir.FunctionType(ir.IntType(32), [pointer] * 4 + [ir.IntType(32)])
+        function = builder.inttoptr(args[0], function_type.as_pointer())
+        pointers = [builder.inttoptr(value, pointer) for value in args[1:]]
+        return builder.call(function, [*pointers, ir.Constant(ir.IntType(32), 0)])
+
+    return signature, codegen
+
+
+#: The intrinsic as Numba calls it (without the typing context its definition takes).
+_call_c: Any = call_c
+
+
+@njit(cache=True)
+def structure(A: Any, address: int, q: Any) -> tuple[Any, int]:
+    """``V^T sum_e xi_e r_e(u_ref + V q)`` at the sampled elements; status."""
+    u_used = A.reference_used + A.basis_used @ q
+    for row in range(A.unique_of_row.size):
+        A.kernel_u[row] = u_used[A.unique_of_row[row]]
+    A.arg_pointers[0] = A.kernel_u.ctypes.data
+    A.arg_pointers[1] = A.parameters.ctypes.data
+    A.res_pointers[0] = A.kernel_r.ctypes.data
+    A.res_pointers[1] = A.kernel_checks.ctypes.data
+    _call_c(
+        address,
+        A.arg_pointers.ctypes.data,
+        A.res_pointers.ctypes.data,
+        A.work_int.ctypes.data,
+        A.work_real.ctypes.data,
+    )
+    for check in A.kernel_checks:
+        if check <= 0.0:  # NaN passes, as in the Python kernels
+            return np.zeros(q.size), 2
+    A.gathered[:] = 0.0
+    for row in range(A.unique_of_row.size):
+        A.gathered[A.unique_of_row[row]] += A.weights[row] * A.kernel_r[row]
+    return A.basis_used.T @ A.gathered, 0
+
+
+@njit(cache=True)
+def balance(
+    A: Any,
+    S: Any,
+    a_new: Any,
+    matrix: Any,
+    offset: Any,
+    u_start: Any,
+    v_start: Any,
+    time: float,
+    on: Any,
+    x_coefficients: Any,
+    z_coefficients: Any,
+) -> tuple[Any, int, int]:
+    """The step's residual at ``a_new``, the touching nodes and their factor rows.
+
+    The linear part of the balance is ``matrix @ a_new + offset`` (:func:`linear_part`);
+    ``u_start + c_u a_new`` and ``v_start + c_v a_new`` are the alpha-weighted displacement
+    and velocity. Returns the residual, the number of touching nodes (``on[:count]``, window
+    indices) and a status. Row ``j`` of the contact's right factor is
+    ``x_coefficients[j] . (V_x, V_z, (D V)_x)_i`` for the node's x row and
+    ``z_coefficients[j] . (V_x, V_z)_i`` for its z row, with the step's ``c_u``, ``c_v``.
+    """
+    k = A.basis_used.shape[1]
+    h = S.h
+    c_u = (1.0 - S.alpha_f) * S.beta * h * h
+    c_v = (1.0 - S.alpha_f) * S.gamma * h
+    q = u_start[:k] + c_u * a_new[:k]
+    force, status = structure(A, S.address, q)
+    if status != 0:
+        return force, 0, status
+    residual = matrix @ a_new + offset
+    residual[:k] += force
+    n_window = A.window_z.size
+    current = A.rows_xz @ q
+    slip = np.zeros(0)
+    convected = np.zeros(0)
+    if S.friction > 0.0:
+        rate = v_start[:k] + c_v * a_new[:k]
+        slip = A.rows_xz[:n_window] @ rate
+        convected = A.rows_convective @ q
+    count = 0
+    for i in range(n_window):
+        s = A.position[i, 0] + current[i] + S.speed * time + S.start
+        height = road_height(S.road_first, S.road_spacing, A.road, s)
+        if math.isnan(height):
+            return residual, 0, 3
+        depth = height + S.road_offset - (A.position[i, 1] + current[n_window + i])
+        if S.smoothing <= 0.0:
+            effective = max(depth, 0.0)
+            slope_p = 1.0 if depth > 0.0 else 0.0
+        else:
+            slope_p = min(max(depth / S.smoothing, 0.0), 1.0)
+            if depth < S.smoothing:
+                effective = 0.5 * slope_p * max(depth, 0.0)
+            else:
+                effective = depth - 0.5 * S.smoothing
+        normal = A.stiffness[i] * effective
+        k_on = A.stiffness[i] * slope_p
+        if normal == 0.0 and k_on == 0.0:
+            continue
+        slope = 0.0
+        curvature = 0.0
+        if depth > 0.0:
+            d = S.slope_step
+            plus = road_height(S.road_first, S.road_spacing, A.road, s + d)
+            minus = road_height(S.road_first, S.road_spacing, A.road, s - d)
+            if math.isnan(plus) or math.isnan(minus):
+                return residual, 0, 3
+            slope = (plus - minus) / (2.0 * d)
+            curvature = (plus - 2.0 * height + minus) / (d * d)
+        r_x = normal * slope
+        r_z = -normal
+        k_xx = k_on * slope * slope + normal * curvature
+        k_xz = -k_on * slope
+        k_zx = k_xz
+        k_zz = k_on
+        damping = 0.0
+        if S.friction > 0.0:
+            spin = A.window_z[i] + convected[i] + A.convective_offset[i]
+            velocity = slip[i] + S.omega * spin
+            shape = math.tanh((velocity + S.speed) / S.slip_regularisation)
+            r_x += S.friction * normal * shape
+            k_xx += S.friction * shape * k_on * slope
+            k_xz -= S.friction * shape * k_on
+            damping = S.friction * normal * (1.0 - shape * shape) / S.slip_regularisation
+        vx = A.rows_xz[i]
+        vz = A.rows_xz[n_window + i]
+        for column in range(k):
+            residual[column] += r_x * vx[column] + r_z * vz[column]
+        on[count] = i
+        x_coefficients[count, 0] = c_u * k_xx + c_v * damping
+        x_coefficients[count, 1] = c_u * k_xz
+        x_coefficients[count, 2] = c_u * S.omega * damping
+        z_coefficients[count, 0] = c_u * k_zx
+        z_coefficients[count, 1] = c_u * k_zz
+        count += 1
+    return residual, count, 0
+
+
+@njit(cache=True)
+def solve(
+    A: Any, rhs: Any, count: int, on: Any, x_coefficients: Any, z_coefficients: Any
+) -> tuple[Any, bool]:
+    """``(A_kept + W R)^{-1} rhs`` by the Woodbury identity (:func:`_capacitance`)."""
+    y = A.inverse @ rhs
+    if count == 0:
+        return y, True
+    k = A.basis_used.shape[1]
+    n_window = A.window_z.size
+    m = 2 * count
+    capacitance = np.zeros((m, m))
+    projected = np.zeros(m)
+    yk = np.ascontiguousarray(y[:k])
+    for j in range(count):
+        i = on[j]
+        ax, az, ac = x_coefficients[j, 0], x_coefficients[j, 1], x_coefficients[j, 2]
+        bx, bz = z_coefficients[j, 0], z_coefficients[j, 1]
+        gx_row = A.coupled[i]
+        gz_row = A.coupled[n_window + i]
+        gc_row = A.coupled[2 * n_window + i]
+        for col in range(count):
+            c = on[col]
+            for half in range(2):
+                column = c + half * n_window
+                gx, gz, gc = gx_row[column], gz_row[column], gc_row[column]
+                capacitance[j, col + half * count] = ax * gx + az * gz + ac * gc
+                capacitance[count + j, col + half * count] = bx * gx + bz * gz
+        capacitance[j, j] += 1.0
+        capacitance[count + j, count + j] += 1.0
+        wx = A.rows_xz[i] @ yk
+        wz = A.rows_xz[n_window + i] @ yk
+        projected[j] = ax * wx + az * wz + ac * (A.rows_convective[i] @ yk)
+        projected[count + j] = bx * wx + bz * wz
+    weights = np.linalg.solve(capacitance, projected)
+    if not np.all(np.isfinite(weights)):
+        return y, False
+    n = y.size
+    for col in range(count):
+        c = on[col]
+        wx, wz = weights[col], weights[count + col]
+        px = A.inverse_columns_t[c]
+        pz = A.inverse_columns_t[n_window + c]
+        for row in range(n):
+            y[row] -= wx * px[row] + wz * pz[row]
+    return y, True
+
+
+@njit(cache=True)
+def linear_part(
+    A: Any, S: Any, u_pred: Any, v_pred: Any, u_old: Any, v_old: Any, a_old: Any
+) -> tuple[Any, Any, Any, Any]:
+    """The step's linear balance ``M a_m + C v_f + L u_f + c = matrix a_new + offset``.
+
+    With ``u_f = u_start + c_u a_new``, ``v_f = v_start + c_v a_new``,
+    ``a_m = (1 - alpha_m) a_new + alpha_m a_old``; returns the matrix, the offset and the two
+    starts.
+    """
+    h = S.h
+    c_u = (1.0 - S.alpha_f) * S.beta * h * h
+    c_v = (1.0 - S.alpha_f) * S.gamma * h
+    u_start = (1.0 - S.alpha_f) * u_pred + S.alpha_f * u_old
+    v_start = (1.0 - S.alpha_f) * v_pred + S.alpha_f * v_old
+    matrix = (1.0 - S.alpha_m) * A.mass + c_v * A.viscous + c_u * A.linear
+    offset = S.alpha_m * (A.mass @ a_old) + A.viscous @ v_start + A.linear @ u_start + A.constant
+    return matrix, offset, u_start, v_start
+
+
+@njit(cache=True)
+def converged(norm: float, step: float, u: Any, tolerance: float, scale: float) -> bool:
+    return norm <= tolerance * scale or (
+        step <= tolerance * max(np.max(np.abs(u)), 1.0) and norm <= math.sqrt(tolerance) * scale
+    )
+
+
+@njit(cache=True)
+def newton(
+    A: Any,
+    S: Any,
+    start: Any,
+    u_pred: Any,
+    v_pred: Any,
+    u_old: Any,
+    v_old: Any,
+    a_old: Any,
+    time: float,
+    depth: int,
+    armijo: float,
+    max_backtracks: int,
+    max_iterations: int,
+) -> tuple[Any, int, int, int]:
+    """:func:`~tiremodels.fe.solvers.newton` with Anderson, kept tangent and line search.
+
+    Returns the solution, the iterations, the residual evaluations and a status;
+    ``max_iterations = 0`` returns at once (:func:`~tiremodels.mor.compiled_step.warm_up`).
+    """
+    if max_iterations <= 0:
+        return start.copy(), 0, 0, 1
+    n = start.size
+    n_window = A.window_z.size
+    on = np.zeros(n_window, dtype=np.int64)
+    x_coefficients = np.zeros((n_window, 3))
+    z_coefficients = np.zeros((n_window, 2))
+    trial_on = np.zeros(n_window, dtype=np.int64)
+    trial_x = np.zeros((n_window, 3))
+    trial_z = np.zeros((n_window, 2))
+    a = start.copy()
+    matrix, offset, u_start, v_start = linear_part(A, S, u_pred, v_pred, u_old, v_old, a_old)
+    residual, count, status = balance(
+        A, S, a, matrix, offset, u_start, v_start, time, on, x_coefficients, z_coefficients
+    )
+    evaluations = 1
+    if status != 0:
+        return a, 0, evaluations, status
+    norm = np.max(np.abs(residual))
+    if not math.isfinite(norm):
+        return a, 0, evaluations, 1
+    scale = max(norm, 1.0)
+    if norm <= S.tolerance * scale:
+        return a, 0, evaluations, 0
+    # Anderson's history: the last depth differences of iterates and corrections
+    dx = np.zeros((n, depth))
+    dd = np.zeros((n, depth))
+    stored = 0
+    has_last = False
+    last_x = np.zeros(n)
+    last_d = np.zeros(n)
+    rcond = np.finfo(np.float64).eps * max(n, depth)
+    for iteration in range(1, max_iterations + 1):
+        solution, regular = solve(A, residual, count, on, x_coefficients, z_coefficients)
+        if not regular:
+            return a, iteration, evaluations, 1
+        correction = -solution
+        phi = 0.5 * (residual @ residual)
+        # the Anderson step (type II), from the history including this correction
+        accelerated = False
+        if has_last:
+            if stored == depth:
+                dx[:, :-1] = dx[:, 1:].copy()
+                dd[:, :-1] = dd[:, 1:].copy()
+                stored -= 1
+            dx[:, stored] = a - last_x
+            dd[:, stored] = correction - last_d
+            stored += 1
+        last_x[:] = a
+        last_d[:] = correction
+        has_last = True
+        if stored > 0:
+            differences = np.ascontiguousarray(dd[:, :stored])
+            gamma = np.linalg.lstsq(differences, correction, rcond)[0]
+            combined = np.ascontiguousarray(dx[:, :stored]) + differences
+            step = correction - combined @ gamma
+            if np.all(np.isfinite(step)):
+                trial = a + step
+                trial_residual, trial_count, trial_status = balance(
+                    A, S, trial, matrix, offset, u_start, v_start, time, trial_on, trial_x,
+                    trial_z,
+                )  # fmt: skip
+                evaluations += 1
+                trial_phi = math.nan
+                if trial_status == 3:
+                    return a, iteration, evaluations, 3
+                if trial_status == 0:
+                    trial_phi = 0.5 * (trial_residual @ trial_residual)
+                if math.isfinite(trial_phi) and trial_phi <= (1.0 - 2.0 * armijo) * phi:
+                    a = trial
+                    residual = trial_residual
+                    count = trial_count
+                    on, trial_on = trial_on, on
+                    x_coefficients, trial_x = trial_x, x_coefficients
+                    z_coefficients, trial_z = trial_z, z_coefficients
+                    norm = np.max(np.abs(residual))
+                    accelerated = True
+                    if converged(norm, np.max(np.abs(step)), a, S.tolerance, scale):
+                        return a, iteration, evaluations, 0
+                else:  # the plain step follows, from this iterate: restart the history
+                    stored = 0
+                    last_x[:] = a
+                    last_d[:] = correction
+        if accelerated:
+            continue
+        alpha = 1.0
+        for backtrack in range(max_backtracks + 1):
+            trial = a + alpha * correction
+            trial_residual, trial_count, trial_status = balance(
+                A, S, trial, matrix, offset, u_start, v_start, time, trial_on, trial_x, trial_z
+            )
+            evaluations += 1
+            if trial_status == 3:
+                return a, iteration, evaluations, 3
+            trial_phi = math.nan
+            if trial_status == 0:
+                trial_phi = 0.5 * (trial_residual @ trial_residual)
+            finite = math.isfinite(trial_phi)
+            if finite and trial_phi <= (1.0 - 2.0 * armijo * alpha) * phi:
+                break
+            if backtrack == max_backtracks:
+                return a, iteration, evaluations, 1
+            if finite:
+                curvature = trial_phi - phi + 2.0 * phi * alpha
+                candidate = phi * alpha**2 / curvature if curvature > 0 else 0.5 * alpha
+                alpha = min(max(candidate, 0.1 * alpha), 0.5 * alpha)
+            else:
+                alpha *= 0.5
+        a = trial
+        residual = trial_residual
+        count = trial_count
+        on, trial_on = trial_on, on
+        x_coefficients, trial_x = trial_x, x_coefficients
+        z_coefficients, trial_z = trial_z, z_coefficients
+        norm = np.max(np.abs(residual))
+        if converged(norm, alpha * np.max(np.abs(correction)), a, S.tolerance, scale):
+            return a, iteration, evaluations, 0
+    return a, max_iterations, evaluations, 1
