@@ -15,10 +15,11 @@ how the speed-up grows with the model's size):
    kernels (timed separately as set-up); the wall-time
    ratio of the runs is the speed-up, measured in the same process one after the other. The
    reduced model runs twice: as shipped (compiled kernels for the residual, the structural
-   tangent kept between Newton iterations) and with the full model's NumPy kernels and full
-   Newton (``kernels="numpy", reuse_tangent=False``), which separates what the reduction
-   gains from what the solver gains. Each run also prints its Newton iterations per step, a
-   count that the machine's load does not change;
+   tangent kept between Newton iterations, and with Numba installed each step's Newton loop
+   compiled, :mod:`tiremodels.mor.compiled_step`, loaded in the set-up) and with the full
+   model's NumPy kernels and full Newton (``kernels="numpy", reuse_tangent=False``), which
+   separates what the reduction gains from what the solver gains. Each run also prints its
+   Newton iterations per step, a count that the machine's load does not change;
 4. **accuracy**: vertical hub-force PSD per third-octave band 20-400 Hz (largest band error
    in dB), time-history correlation of Fz and Fx, static load-deflection at 4000 N and the
    hub-fixed modal frequencies (unloaded, below 300 Hz), reduced against full;
