@@ -40,10 +40,12 @@ def test_the_compiled_step_takes_the_python_paths_iterations(reduced: ReducedFET
     assert python.system.step_solver is None
     # the same Newton iterations (measured: 260 and 260)
     assert abs(int(fast.info["newton_iterations"]) - int(slow.info["newton_iterations"])) <= 2
-    for column in ("Fz", "Fx", "My"):
+    assert solver._rim is not None  # the output samples compiled too
+    for column in ("Fz", "Fx", "My", "contact_normal_force"):
         a, b = slow.timeseries[column].to_numpy(), fast.timeseries[column].to_numpy()
-        # measured: 6e-4 N in Fz of 3250 N and 2e-3 N in Fx; Newton's tolerance is 1e-7 of
-        # each step's first residual
+        # measured: 6e-4 N in Fz of 3250 N, 2e-3 N in Fx, 0.018 N in the normal force of
+        # 8150 N (the road table's 4 nm); Newton's tolerance is 1e-7 of each step's first
+        # residual
         assert np.abs(a - b).max() <= 1e-5 * float(np.abs(a).max()) + 1e-3, column
 
 

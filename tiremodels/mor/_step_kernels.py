@@ -39,29 +39,108 @@ _call_c: Any = call_c
 
 
 @njit(cache=True)
-def structure(A: Any, address: int, q: Any) -> tuple[Any, int]:
-    """``V^T sum_e xi_e r_e(u_ref + V q)`` at the sampled elements; status."""
-    u_used = A.reference_used + A.basis_used @ q
-    for row in range(A.unique_of_row.size):
-        A.kernel_u[row] = u_used[A.unique_of_row[row]]
-    A.arg_pointers[0] = A.kernel_u.ctypes.data
-    A.arg_pointers[1] = A.parameters.ctypes.data
-    A.res_pointers[0] = A.kernel_r.ctypes.data
-    A.res_pointers[1] = A.kernel_checks.ctypes.data
+def element_sum(K: Any, address: int, q: Any) -> int:
+    """``K.gathered = sum_e w_e r_e(u_ref + V q)`` on the used dofs, by the C kernel; status.
+
+    ``K`` holds a kernel's arrays (``_Arrays`` or ``_Rim``): the used dofs' basis rows and
+    reference, the row map, the weights, the kernel's inputs, outputs and work arrays.
+    """
+    u_used = K.reference_used + K.basis_used @ q
+    for row in range(K.unique_of_row.size):
+        K.kernel_u[row] = u_used[K.unique_of_row[row]]
+    K.arg_pointers[0] = K.kernel_u.ctypes.data
+    K.arg_pointers[1] = K.parameters.ctypes.data
+    K.res_pointers[0] = K.kernel_r.ctypes.data
+    K.res_pointers[1] = K.kernel_checks.ctypes.data
     _call_c(
         address,
-        A.arg_pointers.ctypes.data,
-        A.res_pointers.ctypes.data,
-        A.work_int.ctypes.data,
-        A.work_real.ctypes.data,
+        K.arg_pointers.ctypes.data,
+        K.res_pointers.ctypes.data,
+        K.work_int.ctypes.data,
+        K.work_real.ctypes.data,
     )
-    for check in A.kernel_checks:
+    for check in K.kernel_checks:
         if check <= 0.0:  # NaN passes, as in the Python kernels
-            return np.zeros(q.size), 2
-    A.gathered[:] = 0.0
-    for row in range(A.unique_of_row.size):
-        A.gathered[A.unique_of_row[row]] += A.weights[row] * A.kernel_r[row]
+            return 2
+    K.gathered[:] = 0.0
+    for row in range(K.unique_of_row.size):
+        K.gathered[K.unique_of_row[row]] += K.weights[row] * K.kernel_r[row]
+    return 0
+
+
+@njit(cache=True)
+def structure(A: Any, address: int, q: Any) -> tuple[Any, int]:
+    """``V^T sum_e xi_e r_e(u_ref + V q)`` at the sampled elements; status."""
+    status = element_sum(A, address, q)
+    if status != 0:
+        return np.zeros(q.size), status
     return A.basis_used.T @ A.gathered, 0
+
+
+@njit(cache=True)
+def sample(
+    A: Any,
+    S: Any,
+    R: Any,
+    address: int,
+    q: Any,
+    rate: Any,
+    acceleration: Any,
+    pressure: Any,
+    time: float,
+) -> tuple[float, float, float, float, int]:
+    """``(Fx, Fz, My, normal force)`` of an output sample, as ``ReducedSystem``'s; status.
+
+    The axle reaction from the rim rows (``_reaction``: the rim elements' internal force by
+    their C kernel, the linear groups' rows, the projected mass, damping, ALE and cavity
+    rows) and the sum of the window nodes' normal forces on the road table. ``address = 0``
+    returns at once (:func:`~tiremodels.mor.compiled_step.warm_up`).
+    """
+    if address == 0:
+        return 0.0, 0.0, 0.0, 0.0, 1
+    status = element_sum(R, address, q)
+    if status != 0:
+        return 0.0, 0.0, 0.0, 0.0, status
+    rows = R.linear_constant + R.linear_rows @ q
+    for i in range(R.fixed_used.size):
+        if R.fixed_used[i] >= 0:
+            rows[i] += R.gathered[R.fixed_used[i]]
+    rows += (
+        R.mass_rows @ acceleration
+        + R.damping_rows @ rate
+        + S.omega * (R.gyroscopic_rows @ rate)
+        - S.omega**2 * (R.softening_rows @ q + R.load)
+    )
+    rows -= R.coupling_rows @ pressure
+    air = R.air @ pressure
+    position = R.basis_rows @ q
+    fx = air[0]
+    fz = air[1]
+    my = 0.0
+    for node in range(R.position.shape[0]):
+        rx, rz = rows[2 * node], rows[2 * node + 1]
+        fx -= rx
+        fz -= rz
+        x = R.position[node, 0] + position[2 * node]
+        z = R.position[node, 1] + position[2 * node + 1]
+        my -= z * rx - x * rz
+    normal = 0.0
+    n_window = A.window_z.size
+    current = A.rows_xz @ q
+    for i in range(n_window):
+        s = A.position[i, 0] + current[i] + S.speed * time + S.start
+        height = road_height(S.road_first, S.road_spacing, A.road, s)
+        if math.isnan(height):
+            return fx, fz, my, normal, 3
+        depth = height + S.road_offset - (A.position[i, 1] + current[n_window + i])
+        if S.smoothing <= 0.0:
+            effective = max(depth, 0.0)
+        elif depth < S.smoothing:
+            effective = 0.5 * min(max(depth / S.smoothing, 0.0), 1.0) * max(depth, 0.0)
+        else:
+            effective = depth - 0.5 * S.smoothing
+        normal += A.stiffness[i] * effective
+    return fx, fz, my, normal, 0
 
 
 @njit(cache=True)

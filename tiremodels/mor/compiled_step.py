@@ -55,6 +55,7 @@ __all__ = [
     "ROAD_TOLERANCE",
     "CompiledStepSolver",
     "RoadTable",
+    "attach_rim",
     "numba_available",
     "warm_up",
 ]
@@ -170,6 +171,36 @@ class _Arrays(NamedTuple):
     coupled: FloatArray  # (3 n_w, 2 n_w): [V_x; V_z; (D V)_x] @ (inverse @ [V_x; V_z]^T)[:k]
 
 
+class _Rim(NamedTuple):
+    """What an output sample reads: the rim elements' kernel and the rim rows."""
+
+    basis_used: FloatArray  # (n_used, k): V at the rim elements' dofs
+    reference_used: FloatArray
+    unique_of_row: IntArray
+    weights: FloatArray  # ones
+    parameters: FloatArray
+    kernel_u: FloatArray
+    kernel_r: FloatArray
+    kernel_checks: FloatArray
+    arg_pointers: IntArray
+    res_pointers: IntArray
+    work_int: IntArray
+    work_real: FloatArray
+    gathered: FloatArray
+    fixed_used: IntArray  # (n_fixed,): each rim dof's used-dof index, -1 if none
+    linear_constant: FloatArray  # (n_fixed,): the springs' rim rows
+    linear_rows: FloatArray  # (n_fixed, k)
+    mass_rows: FloatArray  # (n_fixed, k): (M V)[fixed]
+    damping_rows: FloatArray
+    gyroscopic_rows: FloatArray
+    softening_rows: FloatArray
+    load: FloatArray  # (n_fixed,)
+    coupling_rows: FloatArray  # (n_fixed, k_a): (S^T V_a)[fixed], zero columns without
+    air: FloatArray  # (2, k_a): the cavity's pressure resultant on the rim
+    basis_rows: FloatArray  # (n_fixed, k): V[fixed]
+    position: FloatArray  # (n_rim, 2): the rim nodes at q = 0
+
+
 class _Scalars(NamedTuple):
     address: int  # the kernel's C function
     road_first: float
@@ -199,11 +230,11 @@ def _road_height(first: float, spacing: float, coefficients: FloatArray, s: floa
     return float(((c[0] * t + c[1]) * t + c[2]) * t + c[3])
 
 
-def _functions() -> Any:
-    """The compiled Newton loop (:mod:`tiremodels.mor._step_kernels`, Numba's disk cache)."""
+def _functions(*, sampler: bool = False) -> Any:
+    """The compiled Newton loop, or the sampler (:mod:`tiremodels.mor._step_kernels`)."""
     from tiremodels.mor import _step_kernels
 
-    return _step_kernels.newton
+    return _step_kernels.sample if sampler else _step_kernels.newton
 
 
 def _capacitance() -> None:
@@ -237,13 +268,19 @@ def warm_up() -> bool:
     arrays = _Arrays(**fields)
     scalars = _Scalars(0, *([0.0] * (len(_Scalars._fields) - 1)))
     _functions()(arrays, scalars, empty, empty, empty, empty, empty, empty, 0.0, 1, 0.0, 0, 0)
+    rim: dict[str, Any] = {
+        name: index if name in _INTEGER_FIELDS else square if name in _MATRIX_FIELDS else empty
+        for name in _Rim._fields
+    }
+    _functions(sampler=True)(arrays, scalars, _Rim(**rim), 0, empty, empty, empty, empty, 0.0)
     return True
 
 
-_INTEGER_FIELDS = ("unique_of_row", "arg_pointers", "res_pointers", "work_int")
+_INTEGER_FIELDS = ("unique_of_row", "arg_pointers", "res_pointers", "work_int", "fixed_used")
 _MATRIX_FIELDS = (
     "mass", "viscous", "linear", "basis_used", "position", "rows_xz", "rows_convective", "road",
-    "inverse", "inverse_columns_t", "coupled",
+    "inverse", "inverse_columns_t", "coupled", "linear_rows", "mass_rows", "damping_rows",
+    "gyroscopic_rows", "softening_rows", "coupling_rows", "air", "basis_rows",
 )  # fmt: skip
 
 
@@ -282,6 +319,28 @@ class CompiledStepSolver:
         self.steps = 0
         self.fallbacks = 0
         self._newton = _functions()
+        self._rim: _Rim | None = None
+        self._rim_address = 0
+
+    def sample(
+        self, time: float, z: FloatArray, rate: FloatArray, acceleration: FloatArray
+    ) -> tuple[float, ...] | None:
+        """``(Fx, Fz, My, normal force)`` of an output sample, or None (the Python sample).
+
+        The same formulas as the reduced model's ``_reaction`` and normal forces, compiled;
+        None without a rim kernel or when a node is off the road table.
+        """
+        if self._rim is None:
+            return None
+        k = self._arrays.basis_used.shape[1]
+        fx, fz, my, normal, status = _functions(sampler=True)(
+            self._arrays, self._scalars, self._rim, self._rim_address,
+            np.ascontiguousarray(z[:k]), np.ascontiguousarray(rate[:k]),
+            np.ascontiguousarray(acceleration[:k]), np.ascontiguousarray(z[k:]), float(time),
+        )  # fmt: skip
+        if status != 0:
+            return None
+        return float(fx), float(fz), float(my), float(normal)
 
     def _refresh(self) -> None:
         """The inverse and the Woodbury blocks of the step matrix's kept part."""
@@ -332,6 +391,62 @@ class CompiledStepSolver:
             return None
         self.steps += 1
         return np.asarray(solution, dtype=np.float64), int(iterations)
+
+
+def attach_rim(
+    solver: CompiledStepSolver,
+    *,
+    entry: CEntry,
+    basis_used: FloatArray,
+    reference_used: FloatArray,
+    unique_of_row: IntArray,
+    fixed_used: IntArray,
+    linear_constant: FloatArray,
+    linear_rows: FloatArray,
+    mass_rows: FloatArray,
+    damping_rows: FloatArray,
+    gyroscopic_rows: FloatArray,
+    softening_rows: FloatArray,
+    load: FloatArray,
+    coupling_rows: FloatArray,
+    air: FloatArray,
+    basis_rows: FloatArray,
+    position: FloatArray,
+) -> None:
+    """Give ``solver`` the rim rows and the rim elements' kernel: compiled output samples."""
+    library = ctypes.CDLL(str(entry.library))
+    address = ctypes.cast(getattr(library, entry.symbol), ctypes.c_void_p).value
+    if address is None:
+        return
+    solver._rim = _Rim(
+        basis_used=_owned(basis_used),
+        reference_used=_owned(reference_used),
+        unique_of_row=_owned(unique_of_row, np.int64),
+        weights=np.ones(entry.n_rows),
+        parameters=_owned(entry.parameters),
+        kernel_u=np.zeros(entry.n_rows),
+        kernel_r=np.zeros(entry.n_rows),
+        kernel_checks=np.zeros(max(entry.n_checks, 1)),
+        arg_pointers=np.zeros(max(entry.n_arg, 2), dtype=np.int64),
+        res_pointers=np.zeros(max(entry.n_res, 2), dtype=np.int64),
+        work_int=np.zeros(max(entry.n_iw, 1), dtype=np.int64),
+        work_real=np.zeros(max(entry.n_w, 1)),
+        gathered=np.zeros(reference_used.size),
+        fixed_used=_owned(fixed_used, np.int64),
+        linear_constant=_owned(linear_constant),
+        linear_rows=_owned(linear_rows),
+        mass_rows=_owned(mass_rows),
+        damping_rows=_owned(damping_rows),
+        gyroscopic_rows=_owned(gyroscopic_rows),
+        softening_rows=_owned(softening_rows),
+        load=_owned(load),
+        coupling_rows=_owned(coupling_rows),
+        air=_owned(air),
+        basis_rows=_owned(basis_rows),
+        position=_owned(position),
+    )
+    solver._rim_address = int(address)
+    solver._rim_library = library  # type: ignore[attr-defined]  # kept loaded
 
 
 def _owned(values: Any, dtype: Any = np.float64) -> Any:

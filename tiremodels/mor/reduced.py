@@ -53,7 +53,7 @@ from tiremodels.fetire.system import (
     _ScaledRoad,
     run_averaging,
 )
-from tiremodels.mor.compiled_step import CompiledStepSolver, build_step_solver
+from tiremodels.mor.compiled_step import CompiledStepSolver, attach_rim, build_step_solver
 from tiremodels.road import Road
 
 __all__ = ["ReducedState", "ReducedSystem", "Reduction"]
@@ -1267,6 +1267,10 @@ class ReducedSystem(SteadyStates):
         def sample(
             time: float, z: FloatArray, rate: FloatArray, acc: FloatArray
         ) -> tuple[float, ...]:
+            if step_solver is not None:
+                compiled = step_solver.sample(time, z, rate, acc)
+                if compiled is not None:
+                    return compiled
             q = z[:k]
             fx, fz, my = self._reaction(
                 q, rate[:k], acc[:k], omega, z[k:] if k_a else None, cavity, linear
@@ -1283,6 +1287,8 @@ class ReducedSystem(SteadyStates):
                 contact, node_stiffness, omega, mass, viscous, softening, ale_load, S,
                 acoustic, h, float(schedule.times[-1]), reused,
             )  # fmt: skip
+            if step_solver is not None:
+                self._attach_rim(step_solver, cavity)
         self.step_solver = step_solver
         values, iterations = schedule.integrate(
             mass,
@@ -1358,6 +1364,31 @@ class ReducedSystem(SteadyStates):
             window_z=self._window_z, convective_offset=self._convective_offset, omega=omega,
             scheme=(alpha_m, alpha_f, beta, gamma), h=h, duration=duration,
             tolerance=self.options.tolerance, kept=kept, base=base,
+        )  # fmt: skip
+
+    def _attach_rim(self, solver: CompiledStepSolver, cavity: _ReducedCavity | None) -> None:
+        """Compiled output samples for ``solver`` when the rim elements all have a C kernel."""
+        if self._rim is None:
+            self._rim = _RimForce(self, compiled=self.forces.compiled)
+        rim = self._rim
+        entry = None if rim.kernels is None else rim.kernels.c_entry()
+        if entry is None or rim.any_others:
+            return
+        rows = self._rim_rows()
+        n_fixed = self.full.fixed.size
+        k_a = 0 if cavity is None else cavity.mass.shape[0]
+        coupling = np.zeros((n_fixed, k_a)) if cavity is None else cavity.fixed_coupling
+        air = np.zeros((2, k_a))
+        if cavity is not None and cavity.rim_force is not None:
+            air = cavity.rim_force
+        attach_rim(
+            solver, entry=entry, basis_used=rim.basis, reference_used=rim.reference,
+            unique_of_row=rim.unique_of_row, fixed_used=rim.fixed_used,
+            linear_constant=rim.linear_constant, linear_rows=rim.linear_rows,
+            mass_rows=rows.mass, damping_rows=self.damping()[1],
+            gyroscopic_rows=self.ale.fixed_gyroscopic, softening_rows=self.ale.fixed_softening,
+            load=self.ale.fixed_load, coupling_rows=coupling, air=air, basis_rows=rows.basis,
+            position=rows.position,
         )  # fmt: skip
 
     # ------------------------------------------------------------------ modes
