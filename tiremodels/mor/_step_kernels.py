@@ -312,6 +312,28 @@ def linear_part(
 
 
 @njit(cache=True)
+def merit(
+    A: Any,
+    S: Any,
+    trial: Any,
+    matrix: Any,
+    offset: Any,
+    u_start: Any,
+    v_start: Any,
+    time: float,
+    on: Any,
+    x_coefficients: Any,
+    z_coefficients: Any,
+) -> tuple[Any, int, int, float]:
+    """:func:`balance` at a trial point and its merit ``|r|^2 / 2`` (NaN when inadmissible)."""
+    residual, count, status = balance(
+        A, S, trial, matrix, offset, u_start, v_start, time, on, x_coefficients, z_coefficients
+    )
+    phi = 0.5 * (residual @ residual) if status == 0 else math.nan
+    return residual, count, status, phi
+
+
+@njit(cache=True)
 def converged(norm: float, step: float, u: Any, tolerance: float, scale: float) -> bool:
     return norm <= tolerance * scale or (
         step <= tolerance * max(np.max(np.abs(u)), 1.0) and norm <= math.sqrt(tolerance) * scale
@@ -378,7 +400,6 @@ def newton(
         correction = -solution
         phi = 0.5 * (residual @ residual)
         # the Anderson step (type II), from the history including this correction
-        accelerated = False
         if has_last:
             if stored == depth:
                 dx[:, :-1] = dx[:, 1:].copy()
@@ -390,6 +411,11 @@ def newton(
         last_x[:] = a
         last_d[:] = correction
         has_last = True
+        accelerated = False
+        step_size = 0.0
+        trial = a
+        trial_residual = residual
+        trial_count = count
         if stored > 0:
             differences = np.ascontiguousarray(dd[:, :stored])
             gamma = np.linalg.lstsq(differences, correction, rcond)[0]
@@ -397,56 +423,44 @@ def newton(
             step = correction - combined @ gamma
             if np.all(np.isfinite(step)):
                 trial = a + step
-                trial_residual, trial_count, trial_status = balance(
+                trial_residual, trial_count, trial_status, trial_phi = merit(
                     A, S, trial, matrix, offset, u_start, v_start, time, trial_on, trial_x,
                     trial_z,
                 )  # fmt: skip
                 evaluations += 1
-                trial_phi = math.nan
                 if trial_status == 3:
                     return a, iteration, evaluations, 3
-                if trial_status == 0:
-                    trial_phi = 0.5 * (trial_residual @ trial_residual)
                 if math.isfinite(trial_phi) and trial_phi <= (1.0 - 2.0 * armijo) * phi:
-                    a = trial
-                    residual = trial_residual
-                    count = trial_count
-                    on, trial_on = trial_on, on
-                    x_coefficients, trial_x = trial_x, x_coefficients
-                    z_coefficients, trial_z = trial_z, z_coefficients
-                    norm = np.max(np.abs(residual))
                     accelerated = True
-                    if converged(norm, np.max(np.abs(step)), a, S.tolerance, scale):
-                        return a, iteration, evaluations, 0
+                    step_size = np.max(np.abs(step))
                 else:  # the plain step follows, from this iterate: restart the history
                     stored = 0
                     last_x[:] = a
                     last_d[:] = correction
-        if accelerated:
-            continue
-        alpha = 1.0
-        for backtrack in range(max_backtracks + 1):
-            trial = a + alpha * correction
-            trial_residual, trial_count, trial_status = balance(
-                A, S, trial, matrix, offset, u_start, v_start, time, trial_on, trial_x, trial_z
-            )
-            evaluations += 1
-            if trial_status == 3:
-                return a, iteration, evaluations, 3
-            trial_phi = math.nan
-            if trial_status == 0:
-                trial_phi = 0.5 * (trial_residual @ trial_residual)
-            finite = math.isfinite(trial_phi)
-            if finite and trial_phi <= (1.0 - 2.0 * armijo * alpha) * phi:
-                break
-            if backtrack == max_backtracks:
-                return a, iteration, evaluations, 1
-            if finite:
-                curvature = trial_phi - phi + 2.0 * phi * alpha
-                candidate = phi * alpha**2 / curvature if curvature > 0 else 0.5 * alpha
-                alpha = min(max(candidate, 0.1 * alpha), 0.5 * alpha)
-            else:
-                alpha *= 0.5
+        if not accelerated:
+            alpha = 1.0
+            for backtrack in range(max_backtracks + 1):
+                trial = a + alpha * correction
+                trial_residual, trial_count, trial_status, trial_phi = merit(
+                    A, S, trial, matrix, offset, u_start, v_start, time, trial_on, trial_x,
+                    trial_z,
+                )  # fmt: skip
+                evaluations += 1
+                if trial_status == 3:
+                    return a, iteration, evaluations, 3
+                finite = math.isfinite(trial_phi)
+                if finite and trial_phi <= (1.0 - 2.0 * armijo * alpha) * phi:
+                    break
+                if backtrack == max_backtracks:
+                    return a, iteration, evaluations, 1
+                if finite:  # as tiremodels.fe.solvers.newton's line search
+                    curvature = trial_phi - phi + 2.0 * phi * alpha
+                    candidate = phi * alpha**2 / curvature if curvature > 0 else 0.5 * alpha
+                    alpha = min(max(candidate, 0.1 * alpha), 0.5 * alpha)
+                else:
+                    alpha *= 0.5
+            step_size = alpha * np.max(np.abs(correction))
+        # the accepted trial, with its contact factors
         a = trial
         residual = trial_residual
         count = trial_count
@@ -454,6 +468,6 @@ def newton(
         x_coefficients, trial_x = trial_x, x_coefficients
         z_coefficients, trial_z = trial_z, z_coefficients
         norm = np.max(np.abs(residual))
-        if converged(norm, alpha * np.max(np.abs(correction)), a, S.tolerance, scale):
+        if converged(norm, step_size, a, S.tolerance, scale):
             return a, iteration, evaluations, 0
     return a, max_iterations, evaluations, 1

@@ -419,19 +419,7 @@ def attach_rim(
     if address is None:
         return
     solver._rim = _Rim(
-        basis_used=_owned(basis_used),
-        reference_used=_owned(reference_used),
-        unique_of_row=_owned(unique_of_row, np.int64),
-        weights=np.ones(entry.n_rows),
-        parameters=_owned(entry.parameters),
-        kernel_u=np.zeros(entry.n_rows),
-        kernel_r=np.zeros(entry.n_rows),
-        kernel_checks=np.zeros(max(entry.n_checks, 1)),
-        arg_pointers=np.zeros(max(entry.n_arg, 2), dtype=np.int64),
-        res_pointers=np.zeros(max(entry.n_res, 2), dtype=np.int64),
-        work_int=np.zeros(max(entry.n_iw, 1), dtype=np.int64),
-        work_real=np.zeros(max(entry.n_w, 1)),
-        gathered=np.zeros(reference_used.size),
+        **_kernel_fields(entry, basis_used, reference_used, unique_of_row, np.ones(entry.n_rows)),
         fixed_used=_owned(fixed_used, np.int64),
         linear_constant=_owned(linear_constant),
         linear_rows=_owned(linear_rows),
@@ -447,6 +435,31 @@ def attach_rim(
     )
     solver._rim_address = int(address)
     solver._rim_library = library  # type: ignore[attr-defined]  # kept loaded
+
+
+def _kernel_fields(
+    entry: CEntry,
+    basis_used: FloatArray,
+    reference_used: FloatArray,
+    unique_of_row: IntArray,
+    weights: FloatArray,
+) -> dict[str, Any]:
+    """The fields of a C kernel's evaluation (``_Arrays`` and ``_Rim`` have them alike)."""
+    return {
+        "basis_used": _owned(basis_used),
+        "reference_used": _owned(reference_used),
+        "unique_of_row": _owned(unique_of_row, np.int64),
+        "weights": _owned(weights),
+        "parameters": _owned(entry.parameters),
+        "kernel_u": np.zeros(entry.n_rows),
+        "kernel_r": np.zeros(entry.n_rows),
+        "kernel_checks": np.zeros(max(entry.n_checks, 1)),
+        "arg_pointers": np.zeros(max(entry.n_arg, 2), dtype=np.int64),
+        "res_pointers": np.zeros(max(entry.n_res, 2), dtype=np.int64),
+        "work_int": np.zeros(max(entry.n_iw, 1), dtype=np.int64),
+        "work_real": np.zeros(max(entry.n_w, 1)),
+        "gathered": np.zeros(reference_used.size),
+    }
 
 
 def _owned(values: Any, dtype: Any = np.float64) -> Any:
@@ -519,19 +532,7 @@ def build_step_solver(
         viscous=_owned(viscous),
         linear=_owned(linear),
         constant=_owned(constant),
-        basis_used=_owned(basis_used),
-        reference_used=_owned(reference_used),
-        unique_of_row=_owned(unique_of_row, np.int64),
-        weights=_owned(weights),
-        parameters=_owned(entry.parameters),
-        kernel_u=np.zeros(entry.n_rows),
-        kernel_r=np.zeros(entry.n_rows),
-        kernel_checks=np.zeros(max(entry.n_checks, 1)),
-        arg_pointers=np.zeros(max(entry.n_arg, 2), dtype=np.int64),
-        res_pointers=np.zeros(max(entry.n_res, 2), dtype=np.int64),
-        work_int=np.zeros(max(entry.n_iw, 1), dtype=np.int64),
-        work_real=np.zeros(max(entry.n_w, 1)),
-        gathered=np.zeros(reference_used.size),
+        **_kernel_fields(entry, basis_used, reference_used, unique_of_row, weights),
         position=_owned(position),
         rows_xz=_owned(rows[: 2 * window_z.size]),
         rows_convective=_owned(rows[2 * window_z.size :]),
