@@ -7,6 +7,8 @@ take back to the Python path, and be absent, not wrong, without Numba.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,16 @@ def test_a_road_the_table_cannot_follow_is_left_to_python(reduced: ReducedFETire
     assert int(result.info["newton_iterations"]) > 0
     road = AveragedRoad(parse_road_spec("step:height=0.01,position=0.3"), 0.002)
     assert step.RoadTable.build(road, 0.0, 1.0).error > step.ROAD_TOLERANCE
+
+
+def test_the_compiled_penalty_law_is_the_contacts(reduced: ReducedFETire) -> None:
+    from tiremodels.mor import _step_kernels
+
+    contact = reduced.full.system.road_contact(parse_road_spec("flat"), 0.02)
+    depths = np.linspace(-2e-3, 4e-3, 61)
+    for smoothing in (0.0, 1e-3):
+        law = dataclasses.replace(contact, penalty_smoothing=smoothing)
+        effective, slope = law._penalty(-depths)
+        compiled = np.array([_step_kernels.penalty(d, smoothing) for d in depths])
+        np.testing.assert_allclose(compiled[:, 0], effective, rtol=1e-15, atol=0.0)
+        np.testing.assert_allclose(compiled[:, 1], slope, rtol=1e-15, atol=0.0)

@@ -39,6 +39,17 @@ _call_c: Any = call_c
 
 
 @njit(cache=True)
+def penalty(depth: float, smoothing: float) -> tuple[float, float]:
+    """The penalty law's effective penetration [m] and slope [-] (``RoadContact._penalty``)."""
+    if smoothing <= 0.0:
+        return max(depth, 0.0), 1.0 if depth > 0.0 else 0.0
+    slope = min(max(depth / smoothing, 0.0), 1.0)
+    if depth < smoothing:
+        return 0.5 * slope * max(depth, 0.0), slope
+    return depth - 0.5 * smoothing, slope
+
+
+@njit(cache=True)
 def element_sum(K: Any, address: int, q: Any) -> int:
     """``K.gathered = sum_e w_e r_e(u_ref + V q)`` on the used dofs, by the C kernel; status.
 
@@ -133,13 +144,7 @@ def sample(
         if math.isnan(height):
             return fx, fz, my, normal, 3
         depth = height + S.road_offset - (A.position[i, 1] + current[n_window + i])
-        if S.smoothing <= 0.0:
-            effective = max(depth, 0.0)
-        elif depth < S.smoothing:
-            effective = 0.5 * min(max(depth / S.smoothing, 0.0), 1.0) * max(depth, 0.0)
-        else:
-            effective = depth - 0.5 * S.smoothing
-        normal += A.stiffness[i] * effective
+        normal += A.stiffness[i] * penalty(depth, S.smoothing)[0]
     return fx, fz, my, normal, 0
 
 
@@ -191,15 +196,7 @@ def balance(
         if math.isnan(height):
             return residual, 0, 3
         depth = height + S.road_offset - (A.position[i, 1] + current[n_window + i])
-        if S.smoothing <= 0.0:
-            effective = max(depth, 0.0)
-            slope_p = 1.0 if depth > 0.0 else 0.0
-        else:
-            slope_p = min(max(depth / S.smoothing, 0.0), 1.0)
-            if depth < S.smoothing:
-                effective = 0.5 * slope_p * max(depth, 0.0)
-            else:
-                effective = depth - 0.5 * S.smoothing
+        effective, slope_p = penalty(depth, S.smoothing)
         normal = A.stiffness[i] * effective
         k_on = A.stiffness[i] * slope_p
         if normal == 0.0 and k_on == 0.0:
