@@ -244,7 +244,16 @@ def balance(
 def solve(
     A: Any, rhs: Any, count: int, on: Any, x_coefficients: Any, z_coefficients: Any
 ) -> tuple[Any, bool]:
-    """``(A_kept + W R)^{-1} rhs`` by the Woodbury identity (:func:`_capacitance`)."""
+    """``(A_kept + W R)^{-1} rhs`` by the Woodbury identity.
+
+    The step matrix is ``A + W R``: ``A`` the kept part (mass, viscous, kept structural
+    tangent) and ``W R`` the contact's, with ``W`` the touching nodes' basis rows
+    ``[V_x; V_z]^T`` and ``R``'s rows combinations of the same rows and the convective
+    ``(D V)_x`` rows with the nodes' coefficients. With ``P = A^{-1} [V_x; V_z]^T`` over all
+    window nodes and ``G = [V_x; V_z; (D V)_x] P``, formed once per kept tangent, the
+    capacitance ``I + R A^{-1} W`` is a gather of ``G`` weighted by the coefficients
+    (``docs/theory/mem.md`` section 4.1).
+    """
     y = A.inverse @ rhs
     if count == 0:
         return y, True

@@ -18,7 +18,7 @@ Two things differ from the NumPy path, both below the Newton tolerance's effect
   error at the cells' midpoints is measured when it is built, and a table above
   :data:`ROAD_TOLERANCE` is not used;
 - **the linear solve** uses the explicit inverse of the kept part of the step matrix and the
-  Woodbury identity with the contact's 2x2 node blocks (:func:`_capacitance`): the same
+  Woodbury identity with the contact's 2x2 node blocks (section 4.1 there): the same
   iteration matrix, another rounding.
 
 A step it cannot take (Newton fails, an element inverts at the start, a node leaves the road
@@ -235,19 +235,6 @@ def _functions(*, sampler: bool = False) -> Any:
     from tiremodels.mor import _step_kernels
 
     return _step_kernels.sample if sampler else _step_kernels.newton
-
-
-def _capacitance() -> None:
-    """The Woodbury solve of :func:`_functions`' ``solve`` (documentation only).
-
-    The step matrix is ``A + W R``: ``A`` the kept part (mass, viscous, kept structural tangent)
-    and ``W R`` the contact's, with ``W`` the touching nodes' basis rows ``[V_x; V_z]^T`` and
-    ``R``'s rows combinations of the same rows and the convective ``(D V)_x`` rows with the
-    nodes' 2x2 coefficients. With ``P = A^{-1} [V_x; V_z]^T`` over all window nodes and
-    ``G = [V_x; V_z; (D V)_x] P``, formed once per kept tangent, the capacitance
-    ``I + R A^{-1} W`` is a gather of ``G`` weighted by the coefficients: no product of size
-    ``k`` per iteration but the right-hand side's.
-    """
 
 
 def warm_up() -> bool:
