@@ -246,21 +246,22 @@ def warm_up() -> bool:
     if not numba_available():
         return False
     empty = np.zeros(0)
-    square = np.zeros((0, 0))
-    index = np.zeros(0, dtype=np.int64)
-    fields: dict[str, Any] = {
-        name: index if name in _INTEGER_FIELDS else square if name in _MATRIX_FIELDS else empty
-        for name in _Arrays._fields
-    }
-    arrays = _Arrays(**fields)
+    arrays = _empty(_Arrays)
     scalars = _Scalars(0, *([0.0] * (len(_Scalars._fields) - 1)))
     _functions()(arrays, scalars, empty, empty, empty, empty, empty, empty, 0.0, 1, 0.0, 0, 0)
-    rim: dict[str, Any] = {
-        name: index if name in _INTEGER_FIELDS else square if name in _MATRIX_FIELDS else empty
-        for name in _Rim._fields
-    }
-    _functions(sampler=True)(arrays, scalars, _Rim(**rim), 0, empty, empty, empty, empty, 0.0)
+    _functions(sampler=True)(arrays, scalars, _empty(_Rim), 0, empty, empty, empty, empty, 0.0)
     return True
+
+
+def _empty(kind: Any) -> Any:
+    """An ``_Arrays`` or ``_Rim`` of empty arrays of the right types (to compile, not to run)."""
+    empty, square, index = np.zeros(0), np.zeros((0, 0)), np.zeros(0, dtype=np.int64)
+    return kind(
+        **{
+            name: index if name in _INTEGER_FIELDS else square if name in _MATRIX_FIELDS else empty
+            for name in kind._fields
+        }
+    )
 
 
 _INTEGER_FIELDS = ("unique_of_row", "arg_pointers", "res_pointers", "work_int", "fixed_used")
@@ -293,7 +294,7 @@ class CompiledStepSolver:
         kept: Any,
         base: Any,
         road: RoadTable,
-        tolerance: float,
+        library: ctypes.CDLL,
     ) -> None:
         self._arrays = arrays
         self._scalars = scalars
@@ -301,7 +302,7 @@ class CompiledStepSolver:
         self._base = base  # tangent -> the kept part of the step matrix
         self._tangent: FloatArray | None = None
         self.road = road
-        self.tolerance = tolerance
+        self._libraries = [library]  # the kernels' libraries, kept loaded with the solver
         self.evaluations = 0
         self.steps = 0
         self.fallbacks = 0
@@ -401,8 +402,7 @@ def attach_rim(
     position: FloatArray,
 ) -> None:
     """Give ``solver`` the rim rows and the rim elements' kernel: compiled output samples."""
-    library = ctypes.CDLL(str(entry.library))
-    address = ctypes.cast(getattr(library, entry.symbol), ctypes.c_void_p).value
+    library, address = _loaded(entry)
     if address is None:
         return
     solver._rim = _Rim(
@@ -420,8 +420,14 @@ def attach_rim(
         basis_rows=_owned(basis_rows),
         position=_owned(position),
     )
-    solver._rim_address = int(address)
-    solver._rim_library = library  # type: ignore[attr-defined]  # kept loaded
+    solver._rim_address = address
+    solver._libraries.append(library)
+
+
+def _loaded(entry: CEntry) -> tuple[ctypes.CDLL, int | None]:
+    """The kernel's shared library, loaded, and its C function's address (None if absent)."""
+    library = ctypes.CDLL(str(entry.library))
+    return library, ctypes.cast(getattr(library, entry.symbol), ctypes.c_void_p).value
 
 
 def _kernel_fields(
@@ -508,8 +514,7 @@ def build_step_solver(
             road.error, ROAD_TOLERANCE,
         )  # fmt: skip
         return None
-    library = ctypes.CDLL(str(entry.library))
-    address = ctypes.cast(getattr(library, entry.symbol), ctypes.c_void_p).value
+    library, address = _loaded(entry)
     if address is None:
         return None
     n = mass.shape[0]
@@ -533,7 +538,7 @@ def build_step_solver(
     )
     alpha_m, alpha_f, beta, gamma = scheme
     scalars = _Scalars(
-        address=int(address),
+        address=address,
         road_first=road.first,
         road_spacing=road.spacing,
         speed=float(contact.speed),
@@ -551,6 +556,4 @@ def build_step_solver(
         gamma=gamma,
         h=float(h),
     )
-    solver = CompiledStepSolver(arrays, scalars, kept, base, road, tolerance)
-    solver._library = library  # type: ignore[attr-defined]  # kept loaded with the solver
-    return solver
+    return CompiledStepSolver(arrays, scalars, kept, base, road, library)

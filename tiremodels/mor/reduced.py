@@ -1207,18 +1207,22 @@ class ReducedSystem(SteadyStates):
         # object again, which lets the integrator form the step matrix's fixed part once
         last: list[Any] = [None, None]
 
+        def internal_matrix(tangent: FloatArray) -> FloatArray:
+            """The internal force's tangent on all unknowns, for a structural ``tangent``."""
+            matrix = np.zeros((size, size))
+            matrix[:k, :k] = tangent
+            matrix[:k, :k] -= softening
+            if k_a:
+                matrix[:k, k:] = -S.T
+                matrix[k:, k:] = acoustic
+            return matrix
+
         def internal(z: FloatArray) -> tuple[FloatArray, FloatArray]:
             q = z[:k]
             residual, tangent = structure(q)
             top = residual - softening @ q - ale_load
             if tangent is not last[0]:
-                matrix = np.zeros((size, size))
-                matrix[:k, :k] = tangent
-                matrix[:k, :k] -= softening
-                if k_a:
-                    matrix[:k, k:] = -S.T
-                    matrix[k:, k:] = acoustic
-                last[:] = [tangent, matrix]
+                last[:] = [tangent, internal_matrix(tangent)]
             if k_a == 0:
                 return top, last[1]
             p = z[k:]
@@ -1284,8 +1288,8 @@ class ReducedSystem(SteadyStates):
         step_solver = None
         if vertical and reused is not None and self.compiled_step:
             step_solver = self._step_solver(
-                contact, node_stiffness, omega, mass, viscous, softening, ale_load, S,
-                acoustic, h, float(schedule.times[-1]), reused,
+                contact, node_stiffness, omega, mass, viscous, internal_matrix, ale_load, h,
+                float(schedule.times[-1]), reused,
             )  # fmt: skip
             if step_solver is not None:
                 self._attach_rim(step_solver, cavity)
@@ -1317,15 +1321,18 @@ class ReducedSystem(SteadyStates):
         omega: float,
         mass: FloatArray,
         viscous: FloatArray,
-        softening: FloatArray,
+        internal_matrix: Callable[[FloatArray], FloatArray],
         ale_load: FloatArray,
-        coupling: FloatArray,
-        acoustic: FloatArray,
         h: float,
         duration: float,
         kept: _ReusedTangent,
     ) -> CompiledStepSolver | None:
-        """The compiled Newton loop of a road run's steps, or None where it does not apply."""
+        """The compiled Newton loop of a road run's steps, or None where it does not apply.
+
+        ``internal_matrix(K_s)`` is the road run's tangent of the internal force on all
+        unknowns for a structural tangent ``K_s``: with the projected linear part it gives the
+        balance's linear matrix, with the kept tangent the step matrix's kept part.
+        """
         forces = self.forces
         if not forces.compiled:
             return None
@@ -1336,24 +1343,15 @@ class ReducedSystem(SteadyStates):
         if entry is None or fast.others:
             return None
         k = self.n_structure
-        size = mass.shape[0]
-        k_a = size - k
-        linear = np.zeros((size, size))
-        linear[:k, :k] = forces.linear - softening
-        constant = np.zeros(size)
+        linear = internal_matrix(forces.linear)
+        constant = np.zeros(mass.shape[0])
         constant[:k] = forces.correction - ale_load
-        if k_a:
-            linear[:k, k:] = -coupling.T
-            linear[k:, k:] = acoustic
         alpha_m, alpha_f, beta, gamma = GeneralizedAlpha(self.options.spectral_radius).parameters()
         c_u, c_v = (1.0 - alpha_f) * beta * h * h, (1.0 - alpha_f) * gamma * h
         fixed_part = (1.0 - alpha_m) * mass + c_v * viscous
-        structural = linear - np.pad(forces.linear, ((0, k_a), (0, k_a)))  # all but K_s
 
         def base(tangent: FloatArray) -> FloatArray:
-            matrix = fixed_part + c_u * structural
-            matrix[:k, :k] += c_u * tangent
-            return matrix
+            return fixed_part + c_u * internal_matrix(tangent)
 
         rows = np.concatenate([self._window_V, self._window_convective])
         return build_step_solver(
