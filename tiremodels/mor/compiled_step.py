@@ -307,6 +307,7 @@ class CompiledStepSolver:
         self.steps = 0
         self.fallbacks = 0
         self._newton = _functions()
+        self._sampler = _functions(sampler=True)
         self._rim: _Rim | None = None
         self._rim_address = 0
 
@@ -321,7 +322,7 @@ class CompiledStepSolver:
         if self._rim is None:
             return None
         k = self._arrays.basis_used.shape[1]
-        fx, fz, my, normal, status = _functions(sampler=True)(
+        fx, fz, my, normal, status = self._sampler(
             self._arrays, self._scalars, self._rim, self._rim_address,
             np.ascontiguousarray(z[:k]), np.ascontiguousarray(rate[:k]),
             np.ascontiguousarray(acceleration[:k]), np.ascontiguousarray(z[k:]), float(time),
