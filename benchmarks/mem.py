@@ -1,8 +1,9 @@
 """Speed and accuracy of the MEM reduced FE tire against the full model, in one process.
 
 For one mesh of the 205/55R16 (``--mesh``, default ``medium``, the paper-study mesh; ``xfine``
-is a benchmark-only density, :data:`XFINE`, with about 2.4 times the fine mesh's dofs, to see
-how the speed-up grows with the model's size):
+and ``xxfine`` are benchmark-only densities, :data:`XFINE` with about 2.4 times the fine mesh's
+dofs and :data:`XXFINE` with the window's 2 mm all round, to see how the speed-up grows with
+the model's size):
 
 1. **offline**: a reduction trained for the run below (``--count`` static contact
    configurations over the recorded distance, their modes, the static training states, the
@@ -38,7 +39,7 @@ how the speed-up grows with the model's size):
 
 The machines are shared and noisy: only the ratios mean anything.
 
-    python benchmarks/mem.py [--mesh coarse|medium|fine|xfine] [--duration S] [--count N]
+    python benchmarks/mem.py [--mesh coarse|medium|fine|xfine|xxfine] [--duration S] [--count N]
                              [--modes N] [--road SPEC]
                              [--basis-tolerance T] [--sampling-tolerance T] [--folder DIR]
                              [--json FILE] [--figure PNG]
@@ -76,6 +77,12 @@ START = 2.0  # m
 #: Half the fine mesh's spacing and angle step, one more element layer through the tread and
 #: one more through the cavity: 9018 dofs (6012 structural) against the fine mesh's 3750 (2500).
 XFINE = MeshDensity(0.002, math.radians(1.0), math.radians(30.0), 3, 5)
+#: The window's 2 mm all round: 0.4 degree steps outside the window (2.2 mm at the tread
+#: surface) and five layers through the 9 mm tread (1.8 mm), the cavity as :data:`XFINE`:
+#: about 20,000 dofs, where the reductions keep about 225 (the paper's model reduces
+#: 175,000 dofs by 125).
+XXFINE = MeshDensity(0.002, math.radians(0.4), math.radians(30.0), 5, 5)
+BENCHMARK_MESHES = {"xfine": XFINE, "xxfine": XXFINE}
 
 
 def _reduction(args: argparse.Namespace, full: FETire) -> Reduction:
@@ -219,7 +226,7 @@ def _figure(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--mesh", default="medium", choices=(*MESH_DENSITIES, "xfine"))
+    parser.add_argument("--mesh", default="medium", choices=(*MESH_DENSITIES, *BENCHMARK_MESHES))
     parser.add_argument("--duration", type=float, default=0.25)
     parser.add_argument("--count", type=int, default=24)
     parser.add_argument("--modes", type=int, default=20)
@@ -231,7 +238,7 @@ def main() -> None:
     parser.add_argument("--figure", default=None, help="also draw the comparison to this PNG")
     args = parser.parse_args()
 
-    density = XFINE if args.mesh == "xfine" else args.mesh
+    density = BENCHMARK_MESHES.get(args.mesh, args.mesh)
     full = FETire.from_tir(tire_file("205/55R16"), mesh=density)
     clock = time.perf_counter()
     reduction = _reduction(args, full)

@@ -8,6 +8,7 @@ take back to the Python path, and be absent, not wrong, without Numba.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
@@ -114,3 +115,23 @@ def test_the_compiled_penalty_law_is_the_contacts(reduced: ReducedFETire) -> Non
         compiled = np.array([_step_kernels.penalty(d, smoothing) for d in depths])
         np.testing.assert_allclose(compiled[:, 0], effective, rtol=1e-15, atol=0.0)
         np.testing.assert_allclose(compiled[:, 1], slope, rtol=1e-15, atol=0.0)
+
+
+def test_a_basis_that_moves_the_rim_keeps_the_python_samples(reduced: ReducedFETire) -> None:
+    # the compiled sample sums the rim rows into the axle force once, which needs fixed rim
+    # nodes; the reductions' bases vanish on the rim, another basis keeps the Python sample
+    model = ReducedFETire(reduced.full, reduced.reduction)
+    model.run(_run())
+    solver = model.system.step_solver
+    assert solver is not None and solver._rim is not None
+    assert not np.any(model.system._rim_rows().basis)
+    solver._rim = None
+    none: Any = None
+    step.attach_rim(
+        solver, entry=none, basis_used=none, reference_used=none, unique_of_row=none,
+        fixed_used=none, linear_constant=none, linear_rows=none, mass_rows=none,
+        damping_rows=none, gyroscopic_rows=none, softening_rows=none, load=none,
+        coupling_rows=none, air=none, basis_rows=np.ones((4, 3)), position=np.zeros((2, 2)),
+    )  # fmt: skip
+    assert solver._rim is None
+    assert solver.sample(0.0, np.zeros(3), np.zeros(3), np.zeros(3)) is None

@@ -53,10 +53,14 @@ def penalty(depth: float, smoothing: float) -> tuple[float, float]:
 def element_sum(K: Any, address: int, q: Any) -> int:
     """``K.gathered = sum_e w_e r_e(u_ref + V q)`` on the used dofs, by the C kernel; status.
 
-    ``K`` holds a kernel's arrays (``_Arrays`` or ``_Rim``): the used dofs' basis rows and
-    reference, the row map, the weights, the kernel's inputs, outputs and work arrays.
+    ``K`` holds a kernel's arrays (``_Arrays`` or ``_Rim``): the basis rows of the used dofs
+    that move and their indices, the used dofs' reference, the row map, the weights, the
+    kernel's inputs, outputs and work arrays.
     """
-    u_used = K.reference_used + K.basis_used @ q
+    moved = K.basis_used @ q
+    u_used = K.reference_used.copy()
+    for j in range(K.moving.size):
+        u_used[K.moving[j]] += moved[j]
     for row in range(K.unique_of_row.size):
         K.kernel_u[row] = u_used[K.unique_of_row[row]]
     K.arg_pointers[0] = K.kernel_u.ctypes.data
@@ -85,7 +89,10 @@ def structure(A: Any, address: int, q: Any) -> tuple[Any, int]:
     status = element_sum(A, address, q)
     if status != 0:
         return np.zeros(q.size), status
-    return A.basis_used.T @ A.gathered, 0
+    gathered = np.empty(A.moving.size)
+    for j in range(A.moving.size):
+        gathered[j] = A.gathered[A.moving[j]]
+    return A.basis_used.T @ gathered, 0
 
 
 @njit(cache=True)
@@ -102,39 +109,35 @@ def sample(
 ) -> tuple[float, float, float, float, int]:
     """``(Fx, Fz, My, normal force)`` of an output sample, as ``ReducedSystem``'s; status.
 
-    The axle reaction from the rim rows (``_reaction``: the rim elements' internal force by
-    their C kernel, the linear groups' rows, the projected mass, damping, ALE and cavity
-    rows) and the sum of the window nodes' normal forces on the road table. ``address = 0``
-    returns at once (:func:`~tiremodels.mor.compiled_step.warm_up`).
+    The axle reaction from the rim rows summed into the force and moment (``_reaction``: the
+    rim elements' internal force by their C kernel, the linear groups' rows, the projected
+    mass, damping, ALE and cavity rows; :class:`~tiremodels.mor.compiled_step._Rim`) and the
+    sum of the window nodes' normal forces on the road table. ``address = 0`` returns at once
+    (:func:`~tiremodels.mor.compiled_step.warm_up`).
     """
     if address == 0:
         return 0.0, 0.0, 0.0, 0.0, 1
     status = element_sum(R, address, q)
     if status != 0:
         return 0.0, 0.0, 0.0, 0.0, status
-    rows = R.linear_constant + R.linear_rows @ q
-    for i in range(R.fixed_used.size):
-        if R.fixed_used[i] >= 0:
-            rows[i] += R.gathered[R.fixed_used[i]]
-    rows += (
-        R.mass_rows @ acceleration
+    resultant = (
+        R.linear_constant
+        + R.linear_rows @ q
+        + R.mass_rows @ acceleration
         + R.damping_rows @ rate
         + S.omega * (R.gyroscopic_rows @ rate)
         - S.omega**2 * (R.softening_rows @ q + R.load)
+        - R.coupling_rows @ pressure
     )
-    rows -= R.coupling_rows @ pressure
+    for i in range(R.fixed_used.size):
+        if R.fixed_used[i] >= 0:
+            internal = R.gathered[R.fixed_used[i]]
+            for j in range(3):
+                resultant[j] += R.resultant[j, i] * internal
     air = R.air @ pressure
-    position = R.basis_rows @ q
-    fx = air[0]
-    fz = air[1]
-    my = 0.0
-    for node in range(R.position.shape[0]):
-        rx, rz = rows[2 * node], rows[2 * node + 1]
-        fx -= rx
-        fz -= rz
-        x = R.position[node, 0] + position[2 * node]
-        z = R.position[node, 1] + position[2 * node + 1]
-        my -= z * rx - x * rz
+    fx = resultant[0] + air[0]
+    fz = resultant[1] + air[1]
+    my = resultant[2]
     normal = 0.0
     n_window = A.window_z.size
     current = A.rows_xz @ q

@@ -146,7 +146,8 @@ class _Arrays(NamedTuple):
     viscous: FloatArray  # (n, n): damping + gyroscopic
     linear: FloatArray  # (n, n): the internal force's linear part
     constant: FloatArray  # (n,): and its constant
-    basis_used: FloatArray  # (n_used, k): V at the sampled elements' dofs
+    basis_used: FloatArray  # (n_moving, k): V at the sampled elements' dofs it moves
+    moving: IntArray  # (n_moving,): their used-dof indices (the other rows of V are zero)
     reference_used: FloatArray  # (n_used,)
     unique_of_row: IntArray  # (n_rows,)
     weights: FloatArray  # (n_rows,)
@@ -172,9 +173,16 @@ class _Arrays(NamedTuple):
 
 
 class _Rim(NamedTuple):
-    """What an output sample reads: the rim elements' kernel and the rim rows."""
+    """What an output sample reads: the rim elements' kernel and the rim rows, summed.
 
-    basis_used: FloatArray  # (n_used, k): V at the rim elements' dofs
+    The rim nodes do not move in the reduced model (the basis vanishes there), so the axle
+    force ``(Fx, Fz, My)`` is a fixed linear functional ``W`` of the rim rows' reaction:
+    ``-sum`` of the x rows, of the z rows, and the moment ``-sum (z r_x - x r_z)`` about the
+    axle. Each linear operator's rim rows come here as their ``W`` products.
+    """
+
+    basis_used: FloatArray  # (n_moving, k): V at the rim elements' dofs it moves
+    moving: IntArray
     reference_used: FloatArray
     unique_of_row: IntArray
     weights: FloatArray  # ones
@@ -188,17 +196,16 @@ class _Rim(NamedTuple):
     work_real: FloatArray
     gathered: FloatArray
     fixed_used: IntArray  # (n_fixed,): each rim dof's used-dof index, -1 if none
-    linear_constant: FloatArray  # (n_fixed,): the springs' rim rows
-    linear_rows: FloatArray  # (n_fixed, k)
-    mass_rows: FloatArray  # (n_fixed, k): (M V)[fixed]
+    resultant: FloatArray  # (3, n_fixed): W, from the rim rows to (Fx, Fz, My)
+    linear_constant: FloatArray  # (3,): W times the springs' rim rows
+    linear_rows: FloatArray  # (3, k)
+    mass_rows: FloatArray  # (3, k): W (M V)[fixed]
     damping_rows: FloatArray
     gyroscopic_rows: FloatArray
     softening_rows: FloatArray
-    load: FloatArray  # (n_fixed,)
-    coupling_rows: FloatArray  # (n_fixed, k_a): (S^T V_a)[fixed], zero columns without
+    load: FloatArray  # (3,)
+    coupling_rows: FloatArray  # (3, k_a): W (S^T V_a)[fixed], zero columns without
     air: FloatArray  # (2, k_a): the cavity's pressure resultant on the rim
-    basis_rows: FloatArray  # (n_fixed, k): V[fixed]
-    position: FloatArray  # (n_rim, 2): the rim nodes at q = 0
 
 
 class _Scalars(NamedTuple):
@@ -264,11 +271,13 @@ def _empty(kind: Any) -> Any:
     )
 
 
-_INTEGER_FIELDS = ("unique_of_row", "arg_pointers", "res_pointers", "work_int", "fixed_used")
+_INTEGER_FIELDS = (
+    "moving", "unique_of_row", "arg_pointers", "res_pointers", "work_int", "fixed_used",
+)  # fmt: skip
 _MATRIX_FIELDS = (
     "mass", "viscous", "linear", "basis_used", "position", "rows_xz", "rows_convective", "road",
     "inverse", "inverse_columns_t", "coupled", "linear_rows", "mass_rows", "damping_rows",
-    "gyroscopic_rows", "softening_rows", "coupling_rows", "air", "basis_rows",
+    "gyroscopic_rows", "softening_rows", "coupling_rows", "air", "resultant",
 )  # fmt: skip
 
 
@@ -402,24 +411,36 @@ def attach_rim(
     basis_rows: FloatArray,
     position: FloatArray,
 ) -> None:
-    """Give ``solver`` the rim rows and the rim elements' kernel: compiled output samples."""
+    """Give ``solver`` the rim rows and the rim elements' kernel: compiled output samples.
+
+    The rows are summed into the axle force here (:class:`_Rim`); a basis that moves the rim
+    (``basis_rows`` not zero, which the reductions here never make) keeps the Python samples.
+    """
+    if np.any(basis_rows != 0.0):
+        logger.info("compiled samples: the basis moves the rim; the Python samples")
+        return
     library, address = _loaded(entry)
     if address is None:
         return
+    x, z = position[:, 0], position[:, 1]
+    resultant = np.zeros((3, 2 * x.size))
+    resultant[0, 0::2] = -1.0  # Fx = -sum r_x
+    resultant[1, 1::2] = -1.0  # Fz = -sum r_z
+    resultant[2, 0::2] = -z  # My = -sum (z r_x - x r_z)
+    resultant[2, 1::2] = x
     solver._rim = _Rim(
         **_kernel_fields(entry, basis_used, reference_used, unique_of_row, np.ones(entry.n_rows)),
         fixed_used=_owned(fixed_used, np.int64),
-        linear_constant=_owned(linear_constant),
-        linear_rows=_owned(linear_rows),
-        mass_rows=_owned(mass_rows),
-        damping_rows=_owned(damping_rows),
-        gyroscopic_rows=_owned(gyroscopic_rows),
-        softening_rows=_owned(softening_rows),
-        load=_owned(load),
-        coupling_rows=_owned(coupling_rows),
+        resultant=_owned(resultant),
+        linear_constant=_owned(resultant @ linear_constant),
+        linear_rows=_owned(resultant @ linear_rows),
+        mass_rows=_owned(resultant @ mass_rows),
+        damping_rows=_owned(resultant @ damping_rows),
+        gyroscopic_rows=_owned(resultant @ gyroscopic_rows),
+        softening_rows=_owned(resultant @ softening_rows),
+        load=_owned(resultant @ load),
+        coupling_rows=_owned(resultant @ coupling_rows),
         air=_owned(air),
-        basis_rows=_owned(basis_rows),
-        position=_owned(position),
     )
     solver._rim_address = address
     solver._libraries.append(library)
@@ -438,9 +459,14 @@ def _kernel_fields(
     unique_of_row: IntArray,
     weights: FloatArray,
 ) -> dict[str, Any]:
-    """The fields of a C kernel's evaluation (``_Arrays`` and ``_Rim`` have them alike)."""
+    """The fields of a C kernel's evaluation (``_Arrays`` and ``_Rim`` have them alike).
+
+    Only the basis rows that move a dof are kept (on the rim elements, half are the rim's).
+    """
+    moving = np.flatnonzero(np.any(basis_used != 0.0, axis=1))
     return {
-        "basis_used": _owned(basis_used),
+        "basis_used": _owned(basis_used[moving]),
+        "moving": _owned(moving, np.int64),
         "reference_used": _owned(reference_used),
         "unique_of_row": _owned(unique_of_row, np.int64),
         "weights": _owned(weights),
