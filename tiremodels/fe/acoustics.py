@@ -22,6 +22,7 @@ from typing import Any, cast
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
 
 from tiremodels._validation import require_finite, require_positive
 from tiremodels.fe.elements import GAUSS_WEIGHTS, SHAPE_AT_GAUSS, quad4_gradients
@@ -375,9 +376,8 @@ def conforming_pairs(
     if positions.ndim != 2 or positions.shape[1] != 2:
         raise ValueError(f"structure_nodes has shape {positions.shape}, expected (n_s, 2)")
     ids = np.unique(segments)
-    distance = np.linalg.norm(cavity.mesh.nodes[ids][:, None, :] - positions[None, :, :], axis=2)
-    nearest = np.argmin(distance, axis=1)
-    gap = distance[np.arange(ids.size), nearest]
+    gap, nearest = cKDTree(positions).query(cavity.mesh.nodes[ids])
+    gap, nearest = np.atleast_1d(gap), np.atleast_1d(nearest)
     if np.any(gap > tolerance):
         bad = int(ids[np.argmax(gap)])
         raise ValueError(
