@@ -176,9 +176,9 @@ class _Rim(NamedTuple):
     """What an output sample reads: the rim elements' kernel and the rim rows, summed.
 
     The rim nodes do not move in the reduced model (the basis vanishes there), so the axle
-    force ``(Fx, Fz, My)`` is a fixed linear functional ``W`` of the rim rows' reaction:
+    force ``(Fx, Fz, My)`` is a fixed linear functional ``T`` of the rim rows' reaction:
     ``-sum`` of the x rows, of the z rows, and the moment ``-sum (z r_x - x r_z)`` about the
-    axle. Each linear operator's rim rows come here as their ``W`` products.
+    axle. Each linear operator's rim rows come here as their ``T`` products.
     """
 
     basis_used: FloatArray  # (n_moving, k): V at the rim elements' dofs it moves
@@ -196,15 +196,15 @@ class _Rim(NamedTuple):
     work_real: FloatArray
     gathered: FloatArray
     fixed_used: IntArray  # (n_fixed,): each rim dof's used-dof index, -1 if none
-    resultant: FloatArray  # (3, n_fixed): W, from the rim rows to (Fx, Fz, My)
-    linear_constant: FloatArray  # (3,): W times the springs' rim rows
+    resultant: FloatArray  # (3, n_fixed): T, from the rim rows to (Fx, Fz, My)
+    linear_constant: FloatArray  # (3,): T times the springs' rim rows
     linear_rows: FloatArray  # (3, k)
-    mass_rows: FloatArray  # (3, k): W (M V)[fixed]
+    mass_rows: FloatArray  # (3, k): T (M V)[fixed]
     damping_rows: FloatArray
     gyroscopic_rows: FloatArray
     softening_rows: FloatArray
     load: FloatArray  # (3,)
-    coupling_rows: FloatArray  # (3, k_a): W (S^T V_a)[fixed], zero columns without
+    coupling_rows: FloatArray  # (3, k_a): T (S^T V_a)[fixed], zero columns without
     air: FloatArray  # (2, k_a): the cavity's pressure resultant on the rim
 
 
