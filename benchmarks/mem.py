@@ -78,7 +78,7 @@ START = 2.0  # m
 #: one more through the cavity: 9018 dofs (6012 structural) against the fine mesh's 3750 (2500).
 XFINE = MeshDensity(0.002, math.radians(1.0), math.radians(30.0), 3, 5)
 #: The window's 2 mm all round: 0.4 degree steps outside the window (2.2 mm at the tread
-#: surface) and five layers through the 9 mm tread (1.8 mm), the cavity as :data:`XFINE`:
+#: surface) and five layers through the 9 mm tread (1.8 mm), five cavity layers as :data:`XFINE`:
 #: about 20,000 dofs, where the reductions keep about 225 (the paper's model reduces
 #: 175,000 dofs by 125).
 XXFINE = MeshDensity(0.002, math.radians(0.4), math.radians(30.0), 5, 5)
