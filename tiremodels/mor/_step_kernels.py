@@ -50,6 +50,17 @@ def penalty(depth: float, smoothing: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
+def window_gap(A: Any, S: Any, current: Any, i: int, time: float) -> tuple[float, float, float]:
+    """Window node ``i``'s road coordinate [m], road height [m] (NaN off the table) and depth
+    below the road [m], with ``current = [V_x; V_z] q`` of the window."""
+    n_window = A.window_z.size
+    s = A.position[i, 0] + current[i] + S.speed * time + S.start
+    height = road_height(S.road_first, S.road_spacing, A.road, s)
+    depth = height + S.road_offset - (A.position[i, 1] + current[n_window + i])
+    return s, height, depth
+
+
+@njit(cache=True)
 def element_sum(K: Any, address: int, q: Any) -> int:
     """``K.gathered = sum_e w_e r_e(u_ref + V q)`` on the used dofs, by the C kernel; status.
 
@@ -142,11 +153,9 @@ def sample(
     n_window = A.window_z.size
     current = A.rows_xz @ q
     for i in range(n_window):
-        s = A.position[i, 0] + current[i] + S.speed * time + S.start
-        height = road_height(S.road_first, S.road_spacing, A.road, s)
+        _, height, depth = window_gap(A, S, current, i, time)
         if math.isnan(height):
             return fx, fz, my, normal, 3
-        depth = height + S.road_offset - (A.position[i, 1] + current[n_window + i])
         normal += A.stiffness[i] * penalty(depth, S.smoothing)[0]
     return fx, fz, my, normal, 0
 
@@ -194,11 +203,9 @@ def balance(
         convected = A.rows_convective @ q
     count = 0
     for i in range(n_window):
-        s = A.position[i, 0] + current[i] + S.speed * time + S.start
-        height = road_height(S.road_first, S.road_spacing, A.road, s)
+        s, height, depth = window_gap(A, S, current, i, time)
         if math.isnan(height):
             return residual, 0, 3
-        depth = height + S.road_offset - (A.position[i, 1] + current[n_window + i])
         effective, slope_p = penalty(depth, S.smoothing)
         normal = A.stiffness[i] * effective
         k_on = A.stiffness[i] * slope_p
